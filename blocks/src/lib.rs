@@ -1,0 +1,11 @@
+//! # Servoscope block library
+//!
+//! One module per domain, plus the effect catalog. Blocks implement the engine's
+//! [`servoscope_engine::Block`] trait and know nothing of solvers.
+
+use servoscope_engine::Registry;
+
+/// The registry of every block kind in the library.
+pub fn registry() -> Registry {
+    Registry::new()
+}

@@ -1,0 +1,184 @@
+//! The model as the user wrote it: blocks, wires, subsystems, parameters, settings and
+//! editor layout. Serialisable to and from RON; saving what was loaded gives the same data.
+
+use indexmap::IndexMap;
+use serde::{Deserialize, Serialize};
+
+/// A block-diagram model (one RON file).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Diagram {
+    #[serde(default)]
+    pub name: String,
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub description: String,
+    /// Model-level named parameters that block parameters refer to by name.
+    #[serde(default)]
+    pub parameters: IndexMap<String, Parameter>,
+    /// Root (or subsystem) inputs.
+    #[serde(default)]
+    pub inports: Vec<Inport>,
+    /// Root (or subsystem) outputs.
+    #[serde(default)]
+    pub outports: Vec<Outport>,
+    #[serde(default)]
+    pub blocks: IndexMap<String, BlockDef>,
+    /// Connections from one output to one or more inputs: `(from: "valve.qa", to: ["cha.q1"])`.
+    #[serde(default)]
+    pub wires: Vec<Wire>,
+    #[serde(default)]
+    pub simulation: Simulation,
+    /// Editor positions of blocks; the physics ignores it.
+    #[serde(default, skip_serializing_if = "IndexMap::is_empty")]
+    pub layout: IndexMap<String, (f32, f32)>,
+}
+
+/// A named model parameter. `value` is in `unit` (converted to SI when the unit is a
+/// known one; other unit strings document an SI value). `bounds` (same unit) declare the
+/// parameter uncertain: calibration may move it inside them.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Parameter {
+    pub value: ParamValue,
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub unit: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bounds: Option<(f64, f64)>,
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub doc: String,
+}
+
+impl Parameter {
+    pub fn new(value: f64, unit: &str, bounds: Option<(f64, f64)>, doc: &str) -> Self {
+        Parameter {
+            value: ParamValue::Number(value),
+            unit: unit.into(),
+            bounds,
+            doc: doc.into(),
+        }
+    }
+}
+
+/// A parameter value: a number (SI), an expression or text, or a list of numbers.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum ParamValue {
+    Number(f64),
+    Text(String),
+    List(Vec<f64>),
+    Table(Vec<Vec<f64>>),
+}
+
+impl From<f64> for ParamValue {
+    fn from(v: f64) -> Self {
+        ParamValue::Number(v)
+    }
+}
+impl From<&str> for ParamValue {
+    fn from(v: &str) -> Self {
+        ParamValue::Text(v.to_string())
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Inport {
+    pub name: String,
+    pub quantity: crate::units::Quantity,
+    /// Value used when no data drives the inport.
+    #[serde(default)]
+    pub default: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Outport {
+    pub name: String,
+    /// Source signal, `block.port` (or an inport name).
+    pub from: String,
+}
+
+/// A block instance. For `kind: "subsystem"`, `file` names another model (relative to
+/// this one) or `inline` holds it; `params` then override the subsystem's parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BlockDef {
+    pub kind: String,
+    #[serde(default, skip_serializing_if = "IndexMap::is_empty")]
+    pub params: IndexMap<String, ParamValue>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub file: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inline: Option<Box<Diagram>>,
+}
+
+impl BlockDef {
+    pub fn new(kind: &str) -> Self {
+        BlockDef {
+            kind: kind.into(),
+            params: IndexMap::new(),
+            file: None,
+            inline: None,
+        }
+    }
+    pub fn with(mut self, name: &str, value: impl Into<ParamValue>) -> Self {
+        self.params.insert(name.into(), value.into());
+        self
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Wire {
+    pub from: String,
+    pub to: Vec<String>,
+}
+
+impl Wire {
+    pub fn new(from: &str, to: &[&str]) -> Self {
+        Wire {
+            from: from.into(),
+            to: to.iter().map(|s| s.to_string()).collect(),
+        }
+    }
+}
+
+/// Simulation settings. Solver names: `stiff` (default, Rosenbrock with error control),
+/// `dopri5`, `euler`, `heun`, `rk4`, `bs3`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Simulation {
+    pub solver: String,
+    pub t_end: f64,
+    /// Fixed step (s) of the explicit solvers; maximum step of the variable-step ones.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dt: Option<f64>,
+    pub rtol: f64,
+    /// Absolute tolerance relative to each state's typical size.
+    pub atol: f64,
+    /// Output interval (s) when no data sets the output times.
+    pub output_dt: f64,
+}
+
+impl Default for Simulation {
+    fn default() -> Self {
+        Simulation {
+            solver: "stiff".into(),
+            t_end: 1.0,
+            dt: None,
+            rtol: 1e-6,
+            atol: 1e-6,
+            output_dt: 1e-3,
+        }
+    }
+}
+
+impl Diagram {
+    /// Splits `block.port` into its two parts; a bare name is a root inport.
+    pub fn split_port(path: &str) -> (&str, Option<&str>) {
+        match path.rsplit_once('.') {
+            Some((b, p)) => (b, Some(p)),
+            None => (path, None),
+        }
+    }
+}

@@ -1,0 +1,23 @@
+//! # Servoscope engine
+//!
+//! Data flows one way: a [`diagram::Diagram`] (the model as written) is compiled into a
+//! flat [`compiled::Compiled`] model, which the solvers drive to produce a
+//! [`trace::Trace`]; the analysis functions compare traces with measurements.
+//! The engine knows no block: the `blocks` crate fills a [`registry::Registry`].
+
+pub mod block;
+pub mod diagram;
+pub mod error;
+pub mod expr;
+pub mod params;
+pub mod registry;
+pub mod solver;
+pub mod suggest;
+pub mod units;
+
+pub use block::{Block, BlockSpec, Built, Io, SampleTime};
+pub use diagram::{BlockDef, Diagram, ParamValue, Parameter, Wire};
+pub use error::{Error, Result, SimError};
+pub use params::{ParamError, ParamResult, Params};
+pub use registry::{BlockKind, Registry};
+pub use units::Quantity;

@@ -1,0 +1,68 @@
+//! ODE solvers. They see a system only through [`OdeSystem`]: no blocks, no hydraulics.
+//! Each solver advances one accepted step at a time and never steps past `t_stop`,
+//! so the simulation driver can stop at sample hits, data breakpoints and events.
+
+mod dopri5;
+mod explicit;
+mod rosenbrock;
+
+pub use dopri5::Dopri5;
+pub use explicit::{Explicit, Tableau};
+pub use rosenbrock::Rosenbrock;
+
+use crate::error::SimError;
+
+/// A first-order system dx/dt = f(t, x).
+pub trait OdeSystem {
+    fn dim(&self) -> usize;
+    /// Evaluates f; an error (non-finite value, failed algebraic loop) stops the run.
+    fn rhs(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), SimError>;
+}
+
+/// Error control settings. `atol[i]` is the absolute tolerance of state i (the engine
+/// scales it by the state's typical size).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tolerances {
+    pub rtol: f64,
+    pub atol: Vec<f64>,
+    /// Largest step (s); fixed-step solvers use it as their step.
+    pub h_max: f64,
+    /// Smallest step before giving up (s).
+    pub h_min: f64,
+}
+
+/// A one-step method.
+pub trait Stepper: Send {
+    fn name(&self) -> &'static str;
+    /// Forget step history after a discontinuity (event, sample hit); the next step
+    /// starts afresh from the state the caller passes.
+    fn reset(&mut self);
+    /// Takes one accepted step from `t` (never beyond `t_stop`), updating `x` in place,
+    /// and returns the new time. Errors: [`SimError::StepTooSmall`] naming the state
+    /// (by index, as `"#i"`) with the largest error, or an error of the system.
+    fn step(
+        &mut self,
+        sys: &mut dyn OdeSystem,
+        t: f64,
+        x: &mut [f64],
+        t_stop: f64,
+    ) -> Result<f64, SimError>;
+    /// Whether this solver adapts its step to an error estimate.
+    fn adaptive(&self) -> bool;
+}
+
+/// Builds a solver by name: `stiff`/`rodas4`, `dopri5`, `euler`, `heun`, `rk4`, `bs3`.
+pub fn by_name(name: &str, n: usize, tol: &Tolerances) -> Option<Box<dyn Stepper>> {
+    Some(match name {
+        "stiff" | "rodas4" => Box::new(Rosenbrock::new(n, tol.clone())),
+        "dopri5" => Box::new(Dopri5::new(n, tol.clone())),
+        "euler" => Box::new(Explicit::new(Tableau::euler(), n, tol.h_max)),
+        "heun" => Box::new(Explicit::new(Tableau::heun(), n, tol.h_max)),
+        "rk4" => Box::new(Explicit::new(Tableau::rk4(), n, tol.h_max)),
+        "bs3" => Box::new(Explicit::new(Tableau::bs3(), n, tol.h_max)),
+        _ => return None,
+    })
+}
+
+/// Solver names accepted by [`by_name`].
+pub const SOLVER_NAMES: [&str; 6] = ["stiff", "dopri5", "euler", "heun", "rk4", "bs3"];
