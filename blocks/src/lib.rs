@@ -5,6 +5,9 @@
 
 use servoscope_engine::Registry;
 
+#[cfg(test)]
+pub(crate) mod testkit;
+
 /// The registry of every block kind in the library.
 pub fn registry() -> Registry {
     Registry::new()
