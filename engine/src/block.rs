@@ -42,7 +42,7 @@ pub struct BlockSpec {
     pub zero_crossings: usize,
     pub sample_time: SampleTime,
     /// An algebraic-constraint block: its outputs are unknowns that the engine solves
-    /// so that its inputs become zero (a massless node, `0 = sum Q`).
+    /// so that its [`Block::residuals`] vanish (a massless node: `0 = sum Q`).
     pub constraint: bool,
 }
 
@@ -144,6 +144,8 @@ pub trait Block: Send {
     fn init(&self, _x: &mut [f64], _d: &mut [f64]) {}
     /// Outputs at this instant.
     fn outputs(&self, io: &Io, y: &mut [f64]);
+    /// Constraint blocks only: one residual per output, zero when the outputs are right.
+    fn residuals(&self, _io: &Io, _r: &mut [f64]) {}
     /// Time derivatives of the continuous states.
     fn derivatives(&self, _io: &Io, _dx: &mut [f64]) {}
     /// Event functions; the engine locates their sign changes in time.

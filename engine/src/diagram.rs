@@ -13,7 +13,7 @@ pub struct Diagram {
     #[serde(default, skip_serializing_if = "String::is_empty")]
     pub description: String,
     /// Model-level named parameters that block parameters refer to by name.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "unique_keys")]
     pub parameters: IndexMap<String, Parameter>,
     /// Root (or subsystem) inputs.
     #[serde(default)]
@@ -21,7 +21,7 @@ pub struct Diagram {
     /// Root (or subsystem) outputs.
     #[serde(default)]
     pub outports: Vec<Outport>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "unique_keys")]
     pub blocks: IndexMap<String, BlockDef>,
     /// Connections from one output to one or more inputs: `(from: "valve.qa", to: ["cha.q1"])`.
     #[serde(default)]
@@ -31,6 +31,9 @@ pub struct Diagram {
     /// Editor positions of blocks; the physics ignores it.
     #[serde(default, skip_serializing_if = "IndexMap::is_empty")]
     pub layout: IndexMap<String, (f32, f32)>,
+    /// The comment lines at the top of the file, kept so that saving preserves them.
+    #[serde(skip)]
+    pub header: String,
 }
 
 /// A named model parameter. `value` is in `unit` (converted to SI when the unit is a
@@ -104,7 +107,7 @@ pub struct Outport {
 #[serde(deny_unknown_fields)]
 pub struct BlockDef {
     pub kind: String,
-    #[serde(default, skip_serializing_if = "IndexMap::is_empty")]
+    #[serde(default, skip_serializing_if = "IndexMap::is_empty", deserialize_with = "unique_keys")]
     pub params: IndexMap<String, ParamValue>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub file: Option<String>,
@@ -181,4 +184,31 @@ impl Diagram {
             None => (path, None),
         }
     }
+}
+
+/// Deserialises a map, refusing a key given twice (a duplicate block name would
+/// otherwise silently replace the first block).
+fn unique_keys<'de, D, V>(de: D) -> Result<IndexMap<String, V>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    V: Deserialize<'de>,
+{
+    struct Visit<V>(std::marker::PhantomData<V>);
+    impl<'de, V: Deserialize<'de>> serde::de::Visitor<'de> for Visit<V> {
+        type Value = IndexMap<String, V>;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("a map with unique names")
+        }
+        fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<Self::Value, A::Error> {
+            let mut out = IndexMap::new();
+            while let Some((k, v)) = map.next_entry::<String, V>()? {
+                if out.contains_key(&k) {
+                    return Err(serde::de::Error::custom(format!("duplicate name '{k}'")));
+                }
+                out.insert(k, v);
+            }
+            Ok(out)
+        }
+    }
+    de.deserialize_map(Visit(std::marker::PhantomData))
 }

@@ -6,18 +6,32 @@
 //! The engine knows no block: the `blocks` crate fills a [`registry::Registry`].
 
 pub mod block;
+pub mod compile;
+pub mod compiled;
 pub mod diagram;
 pub mod error;
 pub mod expr;
+pub mod fsutil;
+pub mod linalg;
+pub mod load;
 pub mod params;
 pub mod registry;
+pub mod simulate;
 pub mod solver;
 pub mod suggest;
+pub mod trace;
 pub mod units;
 
+#[cfg(test)]
+mod tests;
+
 pub use block::{Block, BlockSpec, Built, Io, SampleTime};
+pub use compile::{compile, Source};
+pub use compiled::Compiled;
 pub use diagram::{BlockDef, Diagram, ParamValue, Parameter, Wire};
 pub use error::{Error, Result, SimError};
 pub use params::{ParamError, ParamResult, Params};
 pub use registry::{BlockKind, Registry};
+pub use simulate::{simulate, Inputs, RunSpec, Series};
+pub use trace::Trace;
 pub use units::Quantity;

@@ -1,0 +1,363 @@
+//! Engine tests on small diagrams built from minimal test blocks (the real library
+//! lives in the `blocks` crate, which the engine must not know).
+
+use crate::block::{Block, BlockSpec, Built, Io};
+use crate::compile::{compile, Source};
+use crate::diagram::Simulation;
+use crate::expr::Scope;
+use crate::load::parse_diagram;
+use crate::params::{ParamResult, Params};
+use crate::registry::{BlockKind, Registry};
+use crate::simulate::{simulate, Inputs, RunSpec};
+use crate::units::Quantity::*;
+use crate::{Compiled, Error, Trace};
+
+struct Constant(f64);
+impl Block for Constant {
+    fn outputs(&self, _: &Io, y: &mut [f64]) {
+        y[0] = self.0;
+    }
+}
+fn constant(p: &Params) -> ParamResult<Built> {
+    let q = crate::units::Quantity::from_name(&p.text("quantity", "signal")?).unwrap();
+    Ok(Built::new(BlockSpec::new().output("y", q), Constant(p.number("value", 0.0)?)))
+}
+
+struct Gain(f64);
+impl Block for Gain {
+    fn outputs(&self, io: &Io, y: &mut [f64]) {
+        y[0] = self.0 * io.u[0];
+    }
+}
+fn gain(p: &Params) -> ParamResult<Built> {
+    Ok(Built::new(BlockSpec::new().input("u", Signal).output("y", Signal), Gain(p.number("k", 1.0)?)))
+}
+
+struct Sub;
+impl Block for Sub {
+    fn outputs(&self, io: &Io, y: &mut [f64]) {
+        y[0] = io.u[0] - io.u[1];
+    }
+}
+fn sub(_: &Params) -> ParamResult<Built> {
+    Ok(Built::new(BlockSpec::new().input("a", Signal).input("b", Signal).output("y", Signal), Sub))
+}
+
+/// dx/dt = u, y = x.
+struct Integrator;
+impl Block for Integrator {
+    fn outputs(&self, io: &Io, y: &mut [f64]) {
+        y[0] = io.x[0];
+    }
+    fn derivatives(&self, io: &Io, dx: &mut [f64]) {
+        dx[0] = io.u[0];
+    }
+}
+fn integrator(_: &Params) -> ParamResult<Built> {
+    Ok(Built::new(BlockSpec::new().input_lagged("u", Signal).output("y", Signal).state("x", Signal), Integrator))
+}
+
+/// Turbulent orifice q = cd A sqrt(2/rho) dp / (dp^2 + dp_tr^2)^(1/4).
+struct Orifice(f64);
+impl Block for Orifice {
+    fn outputs(&self, io: &Io, y: &mut [f64]) {
+        let dp = io.u[0] - io.u[1];
+        y[0] = 0.67 * self.0 * (2.0f64 / 850.0).sqrt() * dp / (dp * dp + 1e6).powf(0.25);
+    }
+}
+fn orifice(p: &Params) -> ParamResult<Built> {
+    Ok(Built::new(BlockSpec::new().input("p1", Pressure).input("p2", Pressure).output("q", Flow), Orifice(p.positive("area", 1e-6)?)))
+}
+
+/// Massless node: p such that q_in - q_out = 0.
+struct Node;
+impl Block for Node {
+    fn outputs(&self, _: &Io, _: &mut [f64]) {}
+    fn residuals(&self, io: &Io, r: &mut [f64]) {
+        r[0] = io.u[0] - io.u[1];
+    }
+}
+fn node(_: &Params) -> ParamResult<Built> {
+    Ok(Built::new(BlockSpec::new().input("q_in", Flow).input("q_out", Flow).output("p", Pressure).constraint(), Node))
+}
+
+/// Mass under a constant force with an inelastic end stop at x_max.
+struct StopMass {
+    force: f64,
+    x_max: f64,
+}
+impl Block for StopMass {
+    fn outputs(&self, io: &Io, y: &mut [f64]) {
+        y[0] = io.x[0];
+    }
+    fn derivatives(&self, io: &Io, dx: &mut [f64]) {
+        let stuck = io.d[0] > 0.5;
+        dx[0] = if stuck { 0.0 } else { io.x[1] };
+        dx[1] = if stuck { 0.0 } else { self.force };
+    }
+    fn zero_crossings(&self, io: &Io, g: &mut [f64]) {
+        g[0] = if io.d[0] > 0.5 { 1.0 } else { io.x[0] - self.x_max };
+    }
+    fn on_zero_crossing(&mut self, _k: usize, _t: f64, _u: &[f64], x: &mut [f64], d: &mut [f64]) {
+        x[0] = self.x_max;
+        x[1] = 0.0;
+        d[0] = 1.0;
+    }
+}
+fn stop_mass(p: &Params) -> ParamResult<Built> {
+    let b = StopMass { force: p.number("force", 1.0)?, x_max: p.number("x_max", 1.0)? };
+    Ok(Built::new(BlockSpec::new().output("x", Position).state("x", Position).state("v", Velocity).discrete_states(1).zero_crossings(1), b))
+}
+
+/// Relay with hysteresis: on above `on`, off below `off`; y = mode.
+struct Relay {
+    on: f64,
+    off: f64,
+    switches: std::sync::Arc<std::sync::Mutex<Vec<f64>>>,
+}
+impl Block for Relay {
+    fn outputs(&self, io: &Io, y: &mut [f64]) {
+        y[0] = io.d[0];
+    }
+    fn zero_crossings(&self, io: &Io, g: &mut [f64]) {
+        g[0] = if io.d[0] > 0.5 { io.u[0] - self.off } else { io.u[0] - self.on };
+    }
+    fn on_zero_crossing(&mut self, _k: usize, t: f64, _u: &[f64], _x: &mut [f64], d: &mut [f64]) {
+        d[0] = 1.0 - d[0];
+        self.switches.lock().unwrap().push(t);
+    }
+}
+
+/// Discrete P controller: u_k = kp (r_k - y_k), held.
+struct DiscreteP(f64);
+impl Block for DiscreteP {
+    fn outputs(&self, io: &Io, y: &mut [f64]) {
+        y[0] = io.d[0];
+    }
+    fn update(&mut self, _t: f64, u: &[f64], _x: &mut [f64], d: &mut [f64]) {
+        d[0] = self.0 * (u[0] - u[1]);
+    }
+}
+fn discrete_p(p: &Params) -> ParamResult<Built> {
+    let spec = BlockSpec::new().input("r", Signal).input("y", Signal).output("u", Signal).discrete_states(1).sampled(p.positive("period", 1e-3)?);
+    Ok(Built::new(spec, DiscreteP(p.number("kp", 1.0)?)))
+}
+
+fn registry() -> Registry {
+    let mut r = Registry::new();
+    let kinds: [(&'static str, crate::registry::BuildFn); 8] = [
+        ("constant", constant),
+        ("gain", gain),
+        ("sub", sub),
+        ("integrator", integrator),
+        ("orifice", orifice),
+        ("node", node),
+        ("stop_mass", stop_mass),
+        ("discrete_p", discrete_p),
+    ];
+    for (name, build) in kinds {
+        r.add(BlockKind { name, category: "test", summary: "", build });
+    }
+    r
+}
+
+fn model(text: &str) -> Result<Compiled, Error> {
+    let d = parse_diagram(text, "test.ron")?;
+    compile(&d, &registry(), &Source { path: Some("test.ron".into()), text: text.into() }, &Scope::new())
+}
+
+fn run(m: &mut Compiled, solver: &str, dt: Option<f64>, t_end: f64) -> Trace {
+    let sim = Simulation { solver: solver.into(), dt, rtol: 1e-8, atol: 1e-8, ..Simulation::default() };
+    let spec = RunSpec { t_start: 0.0, t_end, ..RunSpec::default() };
+    let mut inputs = Inputs::none(m);
+    simulate(m, &sim, &mut inputs, &spec, &mut |_| true).unwrap()
+}
+
+#[test]
+fn two_orifices_in_series_match_the_closed_form_middle_pressure() {
+    let m = model(
+        r#"(blocks: {
+            "hi": (kind: "constant", params: {"value": 1e7, "quantity": "pressure"}),
+            "lo": (kind: "constant", params: {"value": 2e5, "quantity": "pressure"}),
+            "o1": (kind: "orifice", params: {"area": 1e-6}),
+            "o2": (kind: "orifice", params: {"area": 2e-6}),
+            "mid": (kind: "node"),
+        },
+        wires: [
+            (from: "hi.y", to: ["o1.p1"]), (from: "mid.p", to: ["o1.p2", "o2.p1"]),
+            (from: "lo.y", to: ["o2.p2"]), (from: "o1.q", to: ["mid.q_in"]), (from: "o2.q", to: ["mid.q_out"]),
+        ],
+        outports: [(name: "p", from: "mid.p"), (name: "q", from: "o1.q")])"#,
+    );
+    let mut m = m.unwrap();
+    assert_eq!(m.loop_descriptions().len(), 1, "one algebraic loop");
+    let x = m.initial_state();
+    m.eval_outputs(0.0, &x).unwrap();
+    let (a1, a2, p1, p2) = (1e-6f64, 2e-6f64, 1e7, 2e5);
+    let pm = (a1 * a1 * p1 + a2 * a2 * p2) / (a1 * a1 + a2 * a2);
+    let p = m.signal(m.outputs()[0].slot);
+    assert!((p - pm).abs() < 1.0, "middle pressure {p} vs closed form {pm}");
+    let q = m.signal(m.outputs()[1].slot);
+    let q_exact = 0.67 * a1 * (2.0 * (p1 - pm) / 850.0).sqrt();
+    assert!((q - q_exact).abs() < 1e-6 * q_exact, "flow {q} vs {q_exact}");
+}
+
+#[test]
+fn a_feedthrough_loop_without_states_is_torn_and_solved() {
+    // y = 3 - 4 y  =>  y = 0.6
+    let mut m = model(
+        r#"(blocks: {"c": (kind: "constant", params: {"value": 3.0}), "s": (kind: "sub"), "k": (kind: "gain", params: {"k": 4.0})},
+        wires: [(from: "c.y", to: ["s.a"]), (from: "s.y", to: ["k.u"]), (from: "k.y", to: ["s.b"])],
+        outports: [(name: "y", from: "s.y")])"#,
+    )
+    .unwrap();
+    assert_eq!(m.loop_descriptions().len(), 1);
+    m.eval_outputs(0.0, &[]).unwrap();
+    assert!((m.signal(m.outputs()[0].slot) - 0.6).abs() < 1e-9);
+}
+
+#[test]
+fn end_stop_is_hit_at_the_analytic_time() {
+    // x = F t^2 / 2 reaches 0.5 at t = 1 for F = 1
+    let text = r#"(blocks: {"m": (kind: "stop_mass", params: {"force": 1.0, "x_max": 0.5})}, outports: [(name: "x", from: "m.x")])"#;
+    for solver in ["stiff", "dopri5", "rk4"] {
+        let mut m = model(text).unwrap();
+        let tr = run(&mut m, solver, if solver == "rk4" { Some(1e-3) } else { None }, 2.0);
+        let x = tr.channel("x").unwrap();
+        let t_hit = tr.time.iter().zip(x).find(|(_, &x)| x >= 0.5 - 1e-9).map(|(t, _)| *t).unwrap();
+        assert!((t_hit - 1.0).abs() <= 1.5e-3, "{solver}: hit at {t_hit}");
+        assert!(x.iter().all(|&v| v <= 0.5 + 1e-9), "{solver}: passed the stop");
+        assert!((x[x.len() - 1] - 0.5).abs() < 1e-9, "{solver}: stays at the stop");
+    }
+}
+
+#[test]
+fn discrete_controller_at_600_hz_in_a_continuous_loop_matches_the_exact_recursion() {
+    // plant x' = u (integrator), u held: x_{k+1} = x_k + T kp (r - x_k), exactly.
+    let text = r#"(blocks: {
+            "r": (kind: "constant", params: {"value": 1.0}),
+            "c": (kind: "discrete_p", params: {"kp": 50.0, "period": "1/600"}),
+            "p": (kind: "integrator"),
+        },
+        wires: [(from: "r.y", to: ["c.r"]), (from: "c.u", to: ["p.u"]), (from: "p.y", to: ["c.y"])],
+        outports: [(name: "x", from: "p.y")])"#;
+    let mut m = model(text).unwrap();
+    assert_eq!(m.sample_periods().len(), 1);
+    let sim = Simulation { solver: "stiff".into(), rtol: 1e-9, atol: 1e-9, ..Simulation::default() };
+    let times: Vec<f64> = (0..=60).map(|k| k as f64 / 600.0).collect();
+    let spec = RunSpec { t_start: 0.0, t_end: 0.1, output_times: Some(times.clone()), ..RunSpec::default() };
+    let mut inputs = Inputs::none(&m);
+    let tr = simulate(&mut m, &sim, &mut inputs, &spec, &mut |_| true).unwrap();
+    let (t_s, kp) = (1.0 / 600.0, 50.0);
+    let mut xk = 0.0;
+    for (k, &x) in tr.channel("x").unwrap().iter().enumerate() {
+        assert!((x - xk).abs() < 1e-7, "sample {k}: {x} vs {xk}");
+        xk += t_s * kp * (1.0 - xk);
+    }
+}
+
+#[test]
+fn relay_with_hysteresis_switches_at_its_thresholds() {
+    let switches = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let log = switches.clone();
+    let mut reg = registry();
+    // the relay reads a ramp t (integrator of 1) and switches on at 0.3, off at 0.1 on the way down
+    static LOG: std::sync::OnceLock<std::sync::Arc<std::sync::Mutex<Vec<f64>>>> = std::sync::OnceLock::new();
+    LOG.set(log).ok();
+    reg.add(BlockKind {
+        name: "relay",
+        category: "test",
+        summary: "",
+        build: |p| {
+            let r = Relay { on: p.number("on", 0.3)?, off: p.number("off", 0.1)?, switches: LOG.get().unwrap().clone() };
+            Ok(Built::new(BlockSpec::new().input("u", Signal).output("y", Signal).discrete_states(1).zero_crossings(1), r))
+        },
+    });
+    let text = r#"(inports: [(name: "u", quantity: signal)], blocks: {"r": (kind: "relay")},
+        wires: [(from: "u", to: ["r.u"])], outports: [(name: "y", from: "r.y")])"#;
+    let d = parse_diagram(text, "relay.ron").unwrap();
+    let mut m = compile(&d, &reg, &Source::default(), &Scope::new()).unwrap();
+    // triangle input: up to 0.5 at t = 0.5, down to -0.5 at t = 1.5
+    let series = crate::simulate::Series::new(vec![0.0, 0.5, 1.5], vec![0.0, 0.5, -0.5]);
+    let mut inputs = Inputs { series: vec![Some(series)] };
+    let sim = Simulation { solver: "dopri5".into(), ..Simulation::default() };
+    let spec = RunSpec { t_start: 0.0, t_end: 1.5, breakpoints: vec![0.5], ..RunSpec::default() };
+    simulate(&mut m, &sim, &mut inputs, &spec, &mut |_| true).unwrap();
+    let s = switches.lock().unwrap().clone();
+    assert_eq!(s.len(), 2, "switched {s:?}");
+    assert!((s[0] - 0.3).abs() < 1e-6, "on at u = 0.3: t = {}", s[0]);
+    assert!((s[1] - 0.9).abs() < 1e-6, "off at u = 0.1 going down: t = {}", s[1]);
+}
+
+#[test]
+fn integrator_of_a_constant_is_a_ramp_on_every_solver() {
+    let text = r#"(blocks: {"c": (kind: "constant", params: {"value": 2.0}), "i": (kind: "integrator")},
+        wires: [(from: "c.y", to: ["i.u"])], outports: [(name: "y", from: "i.y")])"#;
+    for solver in crate::solver::SOLVER_NAMES {
+        let mut m = model(text).unwrap();
+        let tr = run(&mut m, solver, Some(1e-2), 1.0);
+        let y = tr.channel("y").unwrap();
+        assert!((y[y.len() - 1] - 2.0).abs() < 1e-9, "{solver}: {}", y[y.len() - 1]);
+    }
+}
+
+fn compile_err(text: &str) -> String {
+    match model(text) {
+        Ok(_) => panic!("expected a compile error"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn structural_errors_name_the_block_and_port() {
+    let e = compile_err(r#"(blocks: {"o": (kind: "orifce")})"#);
+    assert!(e.contains("unknown block type 'orifce'") && e.contains("did you mean 'orifice'"), "{e}");
+    let e = compile_err(r#"(blocks: {"o": (kind: "orifice", params: {"aera": 1e-6})})"#);
+    assert!(e.contains("unknown parameter 'aera'") && e.contains("did you mean 'area'"), "{e}");
+    let e = compile_err(r#"(blocks: {"o": (kind: "orifice", params: {"area": -1.0})})"#);
+    assert!(e.contains("block 'o' (orifice), parameter 'area': must be > 0"), "{e}");
+    let e = compile_err(r#"(blocks: {"o": (kind: "orifice"), "c": (kind: "constant", params: {"quantity": "pressure"})}, wires: [(from: "c.y", to: ["o.p1"])])"#);
+    assert!(e.contains("block 'o' (orifice): input 'p2'") && e.contains("not connected"), "{e}");
+    let e = compile_err(r#"(blocks: {"o": (kind: "orifice"), "g": (kind: "gain")}, wires: [(from: "o.q", to: ["g.u"])])"#);
+    assert!(e.contains("wire from 'o.q' (flow [m^3/s]) to 'g.u' (signal [1]): quantities differ"), "{e}");
+    let e = compile_err(r#"(blocks: {"o": (kind: "orifice"), "g": (kind: "gain")}, wires: [(from: "g.y", to: ["o.p3"])])"#);
+    assert!(e.contains("has no input 'p3'") && e.contains("inputs: p1, p2"), "{e}");
+    let e = compile_err(r#"(blocks: {"g": (kind: "gain"), "g": (kind: "gain")})"#);
+    assert!(e.contains("duplicate name 'g'"), "{e}");
+    let e = compile_err("(\n  blocks: {\n    \"g\": (kind: \"gain\", params: {\"k\": \"kk*2\"}),\n  },\n  parameters: {\"k\": (value: 1.0)},\n)");
+    assert!(e.starts_with("test.ron:3:") && e.contains("unknown parameter 'kk'") && e.contains("did you mean 'k'"), "{e}");
+}
+
+#[test]
+fn subsystems_flatten_with_parameter_overrides() {
+    let inner = r#"(parameters: {"k": (value: 2.0)}, inports: [(name: "u", quantity: signal)],
+        outports: [(name: "y", from: "g.y")], blocks: {"g": (kind: "gain", params: {"k": "k"})},
+        wires: [(from: "u", to: ["g.u"])])"#;
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("inner.ron"), inner).unwrap();
+    let outer = r#"(parameters: {"kk": (value: 5.0)}, blocks: {"c": (kind: "constant", params: {"value": 3.0}),
+        "a": (kind: "subsystem", file: "inner.ron", params: {"k": "kk"}),
+        "b": (kind: "subsystem", file: "inner.ron")},
+        wires: [(from: "c.y", to: ["a.u", "b.u"])], outports: [(name: "ya", from: "a.y"), (name: "yb", from: "b.y")])"#;
+    let path = dir.path().join("outer.ron");
+    std::fs::write(&path, outer).unwrap();
+    let d = crate::load::load_diagram(&path).unwrap();
+    let mut m = compile(&d, &registry(), &Source::file(&path), &Scope::new()).unwrap();
+    m.eval_outputs(0.0, &[]).unwrap();
+    assert_eq!(m.signal(m.outputs()[0].slot), 15.0);
+    assert_eq!(m.signal(m.outputs()[1].slot), 6.0);
+    assert!(m.blocks().iter().any(|b| b.path == "a/g"));
+    // a file that includes itself
+    let selfish = r#"(blocks: {"me": (kind: "subsystem", file: "self.ron")})"#;
+    let p = dir.path().join("self.ron");
+    std::fs::write(&p, selfish).unwrap();
+    let d = crate::load::load_diagram(&p).unwrap();
+    let e = compile(&d, &registry(), &Source::file(&p), &Scope::new()).err().unwrap().to_string();
+    assert!(e.contains("includes itself"), "{e}");
+    let missing = r#"(blocks: {"x": (kind: "subsystem", file: "nope.ron")})"#;
+    let e = compile(&parse_diagram(missing, "m.ron").unwrap(), &registry(), &Source { path: Some(dir.path().join("m.ron")), text: missing.into() }, &Scope::new())
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("nope.ron") && e.contains("not found"), "{e}");
+}

@@ -1,0 +1,25 @@
+//! Time series of the outports and probed signals: the input of every analysis.
+
+use crate::units::Quantity;
+
+/// Simulated (or measured) channels on one time base, SI.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Trace {
+    pub time: Vec<f64>,
+    pub names: Vec<String>,
+    pub quantities: Vec<Quantity>,
+    /// One vector per channel, aligned with `time`.
+    pub values: Vec<Vec<f64>>,
+}
+
+impl Trace {
+    pub fn channel(&self, name: &str) -> Option<&[f64]> {
+        self.names.iter().position(|n| n == name).map(|i| self.values[i].as_slice())
+    }
+    pub fn len(&self) -> usize {
+        self.time.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.time.is_empty()
+    }
+}
