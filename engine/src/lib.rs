@@ -10,6 +10,7 @@ pub mod compile;
 pub mod compiled;
 pub mod diagram;
 pub mod error;
+// pub mod experiment; (needs io)
 pub mod expr;
 pub mod fsutil;
 pub mod linalg;

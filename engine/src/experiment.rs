@@ -1,0 +1,135 @@
+//! Models loaded from files and experiments (measured CSV files) played into them.
+
+use crate::compile::{compile, resolve_parameters, Source};
+use crate::compiled::Compiled;
+use crate::diagram::{Diagram, Simulation};
+use crate::error::{Error, Result};
+use crate::expr::Scope;
+use crate::io::csv::{read_table, ColumnMap, ReadOptions, Table};
+use crate::load::{load_diagram, parse_diagram};
+use crate::registry::Registry;
+use crate::simulate::{simulate, Inputs, RunSpec, Series};
+use crate::trace::Trace;
+use indexmap::IndexMap;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// A model and where it came from.
+#[derive(Clone, Debug)]
+pub struct Model {
+    pub diagram: Diagram,
+    pub source: Source,
+}
+
+impl Model {
+    pub fn load(path: &Path) -> Result<Model> {
+        let diagram = load_diagram(path)?;
+        Ok(Model { diagram, source: Source::file(path) })
+    }
+    /// A model from text (embedded examples, tests); `dir` resolves subsystem files.
+    pub fn from_text(text: &str, name: &str) -> Result<Model> {
+        let diagram = parse_diagram(text, name)?;
+        Ok(Model { diagram, source: Source { path: Some(PathBuf::from(name)), text: text.into() } })
+    }
+    pub fn from_diagram(diagram: Diagram) -> Model {
+        Model { diagram, source: Source::default() }
+    }
+    pub fn compile(&self, registry: &Registry, overrides: &Scope) -> Result<Compiled> {
+        compile(&self.diagram, registry, &self.source, overrides)
+    }
+    /// The model parameters in SI, with overrides applied.
+    pub fn parameters(&self, overrides: &Scope) -> Result<Scope> {
+        resolve_parameters(&self.diagram, overrides, &self.source)
+    }
+}
+
+/// One measured run: the data, and parameter values that belong to it (e.g. the load
+/// level of a bench run).
+#[derive(Clone, Debug)]
+pub struct Experiment {
+    pub name: String,
+    pub table: Table,
+    pub overrides: Scope,
+}
+
+impl Experiment {
+    pub fn from_file(path: &Path, maps: &[ColumnMap]) -> Result<Experiment> {
+        let table = read_table(path, &ReadOptions { maps: maps.to_vec(), keep: None })?;
+        let name = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
+        Ok(Experiment { name, table, overrides: Scope::new() })
+    }
+}
+
+/// A suite file (RON): experiments with their column maps and parameter values.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Suite {
+    pub experiments: Vec<SuiteEntry>,
+}
+
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SuiteEntry {
+    #[serde(default)]
+    pub name: String,
+    /// CSV path, relative to the suite file.
+    pub file: String,
+    /// `NAME=COLUMN[:UNIT]` bindings.
+    #[serde(default)]
+    pub maps: Vec<String>,
+    /// Model parameter values (SI) for this experiment.
+    #[serde(default)]
+    pub params: IndexMap<String, f64>,
+}
+
+/// Loads every experiment of a suite file.
+pub fn load_suite(path: &Path) -> Result<Vec<Experiment>> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::Load(format!("{}: cannot read: {e}", path.display())))?;
+    let suite: Suite = ron::Options::default()
+        .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
+        .from_str(text.trim_start_matches("Suite"))
+        .map_err(|e| Error::Load(format!("{}:{}:{}: {}", path.display(), e.span.start.line, e.span.start.col, e.code)))?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    suite
+        .experiments
+        .iter()
+        .map(|e| {
+            let maps = e.maps.iter().map(|m| m.parse::<ColumnMap>()).collect::<Result<Vec<_>>>()?;
+            let mut exp = Experiment::from_file(&dir.join(&e.file), &maps)?;
+            if !e.name.is_empty() {
+                exp.name = e.name.clone();
+            }
+            exp.overrides = e.params.iter().map(|(k, v)| (k.clone(), *v)).collect();
+            Ok(exp)
+        })
+        .collect()
+}
+
+/// Which inports the table drives, as series; the others keep their defaults.
+pub fn inputs_from_table(model: &Compiled, table: &Table) -> Inputs {
+    Inputs {
+        series: model.inputs().iter().map(|ip| table.column(&ip.name).map(|c| Series::new(table.time.clone(), c.to_vec()))).collect(),
+    }
+}
+
+/// Simulates `exp` on `model` (parameters: `overrides`, then the experiment's own),
+/// with outputs at the data's time stamps.
+pub fn run_experiment(model: &Model, registry: &Registry, overrides: &Scope, exp: &Experiment, sim: &Simulation) -> Result<Trace> {
+    let mut scope = overrides.clone();
+    for (k, v) in &exp.overrides {
+        scope.insert(k.clone(), *v);
+    }
+    let mut compiled = model.compile(registry, &scope)?;
+    run_compiled(&mut compiled, &exp.table, sim, &[], &mut |_| true)
+}
+
+/// Runs a compiled model over a table's time span and stamps.
+pub fn run_compiled(compiled: &mut Compiled, table: &Table, sim: &Simulation, probes: &[String], progress: &mut dyn FnMut(f64) -> bool) -> Result<Trace> {
+    let t = &table.time;
+    if t.len() < 2 {
+        return Err(Error::Data(format!("{}: needs at least two rows of data", table.source)));
+    }
+    let mut inputs = inputs_from_table(compiled, table);
+    let spec = RunSpec { t_start: t[0], t_end: t[t.len() - 1], output_times: Some(t.clone()), breakpoints: t.clone(), probes: probes.to_vec() };
+    simulate(compiled, sim, &mut inputs, &spec, progress)
+}

@@ -1,0 +1,68 @@
+//! Command-line arguments.
+
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+
+#[derive(Parser, Debug)]
+#[command(name = "servoscope", version, about = "Block-diagram models of electrohydraulic actuators: simulate, compare with measurements, diagnose missing physics")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Validate a model and print a summary (blocks, states, loops, rates).
+    Check { model: PathBuf },
+    /// Simulate a model, optionally driven by measured data.
+    Run(RunArgs),
+}
+
+/// Options shared by every command that simulates.
+#[derive(Args, Debug, Clone, Default)]
+pub struct SimArgs {
+    /// Solver: stiff (default), dopri5, rk4, bs3, heun, euler.
+    #[arg(long)]
+    pub solver: Option<String>,
+    /// Fixed step (explicit solvers) or maximum step (s).
+    #[arg(long)]
+    pub dt: Option<f64>,
+    /// Relative tolerance of the variable-step solvers.
+    #[arg(long)]
+    pub rtol: Option<f64>,
+    /// Set a model parameter (SI): --set beta=1.1e9.
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    pub set: Vec<String>,
+}
+
+/// Measured data: CSV files (or a suite) and column bindings.
+#[derive(Args, Debug, Clone, Default)]
+pub struct DataArgs {
+    /// Measured CSV file(s); columns named like the model's inports drive them.
+    #[arg(long, num_args = 1..)]
+    pub data: Vec<PathBuf>,
+    /// A suite file (RON) listing experiments, their column maps and parameters.
+    #[arg(long)]
+    pub suite: Option<PathBuf>,
+    /// Bind a model name to a CSV column: --map x=EXP_PosFb:mm.
+    #[arg(long = "map", value_name = "NAME=COLUMN[:UNIT]")]
+    pub map: Vec<String>,
+}
+
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    pub model: PathBuf,
+    #[command(flatten)]
+    pub data: DataArgs,
+    #[command(flatten)]
+    pub sim: SimArgs,
+    /// End time (s) when no data sets the span.
+    #[arg(long)]
+    pub t_end: Option<f64>,
+    /// Output CSV (t then one column per outport, SI); printed to stdout if absent.
+    #[arg(long, short)]
+    pub out: Option<PathBuf>,
+    /// Extra signals to record, as block.port.
+    #[arg(long)]
+    pub probe: Vec<String>,
+}

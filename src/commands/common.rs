@@ -1,0 +1,71 @@
+//! What the commands share: loading models and data, parsing `--set` and `--map`,
+//! progress bars.
+
+use crate::args::{DataArgs, SimArgs};
+use servoscope_engine::diagram::Simulation;
+use servoscope_engine::experiment::{load_suite, Experiment, Model};
+use servoscope_engine::expr::Scope;
+use servoscope_engine::io::csv::ColumnMap;
+use servoscope_engine::{Error, Registry, Result};
+use std::io::IsTerminal;
+use std::path::Path;
+
+pub fn registry() -> Registry {
+    servoscope_blocks::registry()
+}
+
+pub fn load_model(path: &Path) -> Result<Model> {
+    Model::load(path)
+}
+
+/// `--set NAME=VALUE` pairs (SI values, or expressions with a unit: `1000 psi`).
+pub fn overrides(sets: &[String]) -> Result<Scope> {
+    let mut scope = Scope::new();
+    for s in sets {
+        let Some((k, v)) = s.split_once('=') else {
+            return Err(Error::Usage(format!("--set {s}: expected NAME=VALUE")));
+        };
+        let value = servoscope_engine::expr::eval(v, &Scope::new()).map_err(|e| Error::Usage(format!("--set {s}: {e}")))?;
+        scope.insert(k.trim().to_string(), value);
+    }
+    Ok(scope)
+}
+
+/// The model's simulation settings with the command-line overrides.
+pub fn settings(model: &Model, a: &SimArgs) -> Simulation {
+    let mut sim = model.diagram.simulation.clone();
+    if let Some(s) = &a.solver {
+        sim.solver = s.clone();
+    }
+    if a.dt.is_some() {
+        sim.dt = a.dt;
+    }
+    if let Some(r) = a.rtol {
+        sim.rtol = r;
+    }
+    sim
+}
+
+/// Every experiment named by `--data` or `--suite`.
+pub fn experiments(a: &DataArgs) -> Result<Vec<Experiment>> {
+    let maps = a.map.iter().map(|m| m.parse::<ColumnMap>()).collect::<Result<Vec<_>>>()?;
+    let mut out = Vec::new();
+    if let Some(s) = &a.suite {
+        out.extend(load_suite(s)?);
+    }
+    for f in &a.data {
+        out.push(Experiment::from_file(f, &maps)?);
+    }
+    Ok(out)
+}
+
+/// A progress bar on a terminal, nothing otherwise.
+pub fn progress_bar(label: &str) -> Option<indicatif::ProgressBar> {
+    if !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let pb = indicatif::ProgressBar::new(1000);
+    pb.set_style(indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {percent}% {eta}").unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()));
+    pb.set_message(label.to_string());
+    Some(pb)
+}

@@ -1,0 +1,15 @@
+//! One module per command; each is a thin layer over library calls.
+
+mod check;
+mod common;
+mod run;
+
+use crate::args::{Cli, Command};
+use servoscope_engine::Result;
+
+pub fn dispatch(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Check { model } => check::check(&model),
+        Command::Run(a) => run::run(&a),
+    }
+}

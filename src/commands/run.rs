@@ -1,0 +1,62 @@
+//! `servoscope run MODEL [--data EXP.csv] ...`: simulate and write the outports.
+
+use super::common::{experiments, load_model, overrides, progress_bar, registry, settings};
+use crate::args::RunArgs;
+use servoscope_engine::experiment::run_compiled;
+use servoscope_engine::io::csv::write_table;
+use servoscope_engine::{simulate, Error, Inputs, Result, RunSpec, Trace};
+
+pub fn run(a: &RunArgs) -> Result<()> {
+    let model = load_model(&a.model)?;
+    let mut sets = overrides(&a.sim.set)?;
+    let exps = experiments(&a.data)?;
+    if exps.len() > 1 {
+        return Err(Error::Usage("run takes one data file; use compare for several".into()));
+    }
+    if let Some(e) = exps.first() {
+        for (k, v) in &e.overrides {
+            sets.entry(k.clone()).or_insert(*v);
+        }
+    }
+    let mut compiled = model.compile(&registry(), &sets)?;
+    let sim = settings(&model, &a.sim);
+    let bar = progress_bar("simulating");
+    let mut progress = |f: f64| {
+        if let Some(b) = &bar {
+            b.set_position((f * 1000.0) as u64);
+        }
+        true
+    };
+    let trace = match exps.first() {
+        Some(e) => run_compiled(&mut compiled, &e.table, &sim, &a.probe, &mut progress)?,
+        None => {
+            let t_end = a.t_end.unwrap_or(sim.t_end);
+            let spec = RunSpec { t_start: 0.0, t_end, probes: a.probe.clone(), ..RunSpec::default() };
+            let mut inputs = Inputs::none(&compiled);
+            simulate(&mut compiled, &sim, &mut inputs, &spec, &mut progress)?
+        }
+    };
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    write_trace(&trace, a.out.as_deref())
+}
+
+/// Writes a trace as CSV to a file (atomically) or to stdout.
+pub fn write_trace(trace: &Trace, out: Option<&std::path::Path>) -> Result<()> {
+    let names: Vec<&str> = trace.names.iter().map(|s| s.as_str()).collect();
+    let cols: Vec<&[f64]> = trace.values.iter().map(|v| v.as_slice()).collect();
+    match out {
+        Some(p) => write_table(p, &names, &trace.time, &cols),
+        None => {
+            use std::io::Write;
+            let mut s = std::io::stdout().lock();
+            let _ = writeln!(s, "t,{}", names.join(","));
+            for (i, t) in trace.time.iter().enumerate() {
+                let row: Vec<String> = cols.iter().map(|c| format!("{:.9e}", c[i])).collect();
+                let _ = writeln!(s, "{t},{}", row.join(","));
+            }
+            Ok(())
+        }
+    }
+}
