@@ -9,6 +9,7 @@ pub mod block;
 pub mod diagram;
 pub mod error;
 pub mod expr;
+pub mod io;
 pub mod params;
 pub mod registry;
 pub mod solver;
