@@ -10,9 +10,9 @@ pub mod compile;
 pub mod compiled;
 pub mod diagram;
 pub mod error;
-// pub mod experiment; (needs io)
+pub mod experiment;
 pub mod expr;
-pub mod fsutil;
+pub mod io;
 pub mod linalg;
 pub mod load;
 pub mod params;
