@@ -2,9 +2,13 @@
 //! Each solver advances one accepted step at a time and never steps past `t_stop`,
 //! so the simulation driver can stop at sample hits, data breakpoints and events.
 
+mod control;
+mod dense;
 mod dopri5;
 mod explicit;
 mod rosenbrock;
+#[cfg(test)]
+mod testing;
 
 pub use dopri5::Dopri5;
 pub use explicit::{Explicit, Tableau};
