@@ -4,7 +4,11 @@ use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 
 #[derive(Parser, Debug)]
-#[command(name = "servoscope", version, about = "Block-diagram models of electrohydraulic actuators: simulate, compare with measurements, diagnose missing physics")]
+#[command(
+    name = "servoscope",
+    version,
+    about = "Block-diagram models of electrohydraulic actuators: simulate, compare with measurements, diagnose missing physics"
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,

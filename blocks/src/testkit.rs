@@ -3,13 +3,16 @@
 //! at their hits, `EveryStep` blocks after every step; zero crossings are applied at the
 //! end of the step in which they change sign (good enough at small dt).
 
-use servoscope_engine::{BlockKind, Built, Io, ParamValue, Params, SampleTime};
-use servoscope_engine::expr::Scope;
 use indexmap::IndexMap;
+use servoscope_engine::expr::Scope;
+use servoscope_engine::{BlockKind, Built, Io, ParamValue, Params, SampleTime};
 
 /// Builds `kind` with `params` (SI numbers or expressions).
 pub fn build(kind: &BlockKind, params: &[(&str, ParamValue)]) -> Result<Built, String> {
-    let values: IndexMap<String, ParamValue> = params.iter().map(|(k, v)| (k.to_string(), v.clone())).collect();
+    let values: IndexMap<String, ParamValue> = params
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.clone()))
+        .collect();
     let scope = Scope::new();
     let p = Params::new(&values, &scope);
     let built = (kind.build)(&p).map_err(|e| format!("{:?}: {}", e.param, e.message))?;
@@ -34,25 +37,55 @@ impl Harness {
         let mut x = vec![0.0; built.spec.states.len()];
         let mut d = vec![0.0; built.spec.discrete_states];
         built.block.init(&mut x, &mut d);
-        Harness { built, t: 0.0, x, d, next_hit: 0.0 }
+        Harness {
+            built,
+            t: 0.0,
+            x,
+            d,
+            next_hit: 0.0,
+        }
     }
 
     /// Outputs at the current state for inputs `u`.
     pub fn outputs(&self, u: &[f64]) -> Vec<f64> {
         let mut y = vec![0.0; self.built.spec.outputs.len()];
-        self.built.block.outputs(&Io { t: self.t, u, x: &self.x, d: &self.d }, &mut y);
+        self.built.block.outputs(
+            &Io {
+                t: self.t,
+                u,
+                x: &self.x,
+                d: &self.d,
+            },
+            &mut y,
+        );
         y
     }
 
     fn deriv(&self, t: f64, x: &[f64], u: &[f64]) -> Vec<f64> {
         let mut dx = vec![0.0; x.len()];
-        self.built.block.derivatives(&Io { t, u, x, d: &self.d }, &mut dx);
+        self.built.block.derivatives(
+            &Io {
+                t,
+                u,
+                x,
+                d: &self.d,
+            },
+            &mut dx,
+        );
         dx
     }
 
     fn crossings(&self, u: &[f64]) -> Vec<f64> {
         let mut g = vec![0.0; self.built.spec.zero_crossings];
-        self.built.block.zero_crossings(&Io { t: self.t, u, x: &self.x, d: &self.d }, &mut g);
+        self.built.block.zero_crossings(
+            &Io {
+                t: self.t,
+                u,
+                x: &self.x,
+                d: &self.d,
+            },
+            &mut g,
+        );
         g
     }
 
@@ -61,7 +94,9 @@ impl Harness {
         if let SampleTime::Discrete(period) = self.built.spec.sample_time {
             if self.t >= self.next_hit - 1e-12 {
                 let ut = u(self.t);
-                self.built.block.update(self.t, &ut, &mut self.x, &mut self.d);
+                self.built
+                    .block
+                    .update(self.t, &ut, &mut self.x, &mut self.d);
                 self.next_hit += period;
             }
         }
@@ -85,11 +120,15 @@ impl Harness {
         let g1 = self.crossings(&ut);
         for k in 0..g0.len() {
             if (g0[k] < 0.0) != (g1[k] < 0.0) {
-                self.built.block.on_zero_crossing(k, self.t, &ut, &mut self.x, &mut self.d);
+                self.built
+                    .block
+                    .on_zero_crossing(k, self.t, &ut, &mut self.x, &mut self.d);
             }
         }
         if self.built.spec.sample_time == SampleTime::EveryStep {
-            self.built.block.update(self.t, &ut, &mut self.x, &mut self.d);
+            self.built
+                .block
+                .update(self.t, &ut, &mut self.x, &mut self.d);
         }
     }
 

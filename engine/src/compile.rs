@@ -28,13 +28,22 @@ pub struct Source {
 
 impl Source {
     pub fn file(path: &Path) -> Self {
-        Source { path: Some(path.to_path_buf()), text: std::fs::read_to_string(path).unwrap_or_default() }
+        Source {
+            path: Some(path.to_path_buf()),
+            text: std::fs::read_to_string(path).unwrap_or_default(),
+        }
     }
     fn name(&self) -> String {
-        self.path.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| "<model>".into())
+        self.path
+            .as_ref()
+            .map(|p| p.display().to_string())
+            .unwrap_or_else(|| "<model>".into())
     }
     fn dir(&self) -> PathBuf {
-        self.path.as_ref().and_then(|p| p.parent().map(Path::to_path_buf)).unwrap_or_else(|| PathBuf::from("."))
+        self.path
+            .as_ref()
+            .and_then(|p| p.parent().map(Path::to_path_buf))
+            .unwrap_or_else(|| PathBuf::from("."))
     }
     /// `file:line: ` for the first line containing `needle`, else `file: `.
     fn at(&self, needle: &str) -> String {
@@ -46,12 +55,24 @@ impl Source {
 }
 
 /// Value and bounds of a model parameter in SI.
-pub fn parameter_si(name: &str, p: &Parameter, scope: &Scope) -> std::result::Result<(f64, Option<(f64, f64)>), String> {
-    let factor = if p.unit.is_empty() { 1.0 } else { parse_unit(&p.unit).map(|u| u.factor).unwrap_or(1.0) };
+pub fn parameter_si(
+    name: &str,
+    p: &Parameter,
+    scope: &Scope,
+) -> std::result::Result<(f64, Option<(f64, f64)>), String> {
+    let factor = if p.unit.is_empty() {
+        1.0
+    } else {
+        parse_unit(&p.unit).map(|u| u.factor).unwrap_or(1.0)
+    };
     let value = match &p.value {
         ParamValue::Number(v) => *v,
         ParamValue::Text(t) => eval(t, scope)?,
-        _ => return Err(format!("parameter '{name}': expected a number or an expression")),
+        _ => {
+            return Err(format!(
+                "parameter '{name}': expected a number or an expression"
+            ))
+        }
     };
     let bounds = p.bounds.map(|(lo, hi)| (lo * factor, hi * factor));
     Ok((value * factor, bounds))
@@ -64,7 +85,16 @@ pub fn resolve_parameters(d: &Diagram, overrides: &Scope, src: &Source) -> Resul
     for (name, p) in &d.parameters {
         let v = match overrides.get(name) {
             Some(v) => *v,
-            None => parameter_si(name, p, &scope).map_err(|e| Error::Compile(format!("{}parameter '{name}': {e}", src.at(&format!("\"{name}\"")))))?.0,
+            None => {
+                parameter_si(name, p, &scope)
+                    .map_err(|e| {
+                        Error::Compile(format!(
+                            "{}parameter '{name}': {e}",
+                            src.at(&format!("\"{name}\""))
+                        ))
+                    })?
+                    .0
+            }
         };
         if let (Some((lo, hi)), true) = (p.bounds, overrides.contains_key(name)) {
             let _ = (lo, hi); // bounds are a calibration aid; explicit overrides may leave them
@@ -84,14 +114,21 @@ pub fn resolve_parameters(d: &Diagram, overrides: &Scope, src: &Source) -> Resul
 }
 
 type NetId = usize;
+/// Named port nets of a (sub)diagram: its inports and its outports.
+type PortNets = Vec<(String, NetId)>;
 
 /// A signal in the flattened model.
 #[derive(Clone, Debug)]
 enum Net {
-    Driver { block: usize },
+    Driver {
+        block: usize,
+    },
     Root(usize),
     /// A subsystem inport, bound when the parent wires it.
-    Alias { target: Option<NetId>, path: String },
+    Alias {
+        target: Option<NetId>,
+        path: String,
+    },
 }
 
 struct FlatBlock {
@@ -104,7 +141,10 @@ struct FlatBlock {
 
 enum Local {
     Prim(usize),
-    Sub { inports: Vec<(String, NetId)>, outports: Vec<(String, NetId)> },
+    Sub {
+        inports: Vec<(String, NetId)>,
+        outports: Vec<(String, NetId)>,
+    },
 }
 
 struct Flattener<'a> {
@@ -126,8 +166,12 @@ impl Flattener<'_> {
     fn resolve(&self, mut id: NetId) -> std::result::Result<NetId, String> {
         for _ in 0..self.nets.len() + 1 {
             match &self.nets[id] {
-                Net::Alias { target: Some(t), .. } => id = *t,
-                Net::Alias { target: None, path } => return Err(format!("subsystem inport '{path}' is not connected")),
+                Net::Alias {
+                    target: Some(t), ..
+                } => id = *t,
+                Net::Alias { target: None, path } => {
+                    return Err(format!("subsystem inport '{path}' is not connected"))
+                }
                 _ => return Ok(id),
             }
         }
@@ -135,7 +179,14 @@ impl Flattener<'_> {
     }
 
     /// Flattens `d` under `prefix`; returns the nets of its inports and outports.
-    fn flatten(&mut self, d: &Diagram, prefix: &str, scope: &Scope, src: &Source, root: bool) -> Result<(Vec<(String, NetId)>, Vec<(String, NetId)>)> {
+    fn flatten(
+        &mut self,
+        d: &Diagram,
+        prefix: &str,
+        scope: &Scope,
+        src: &Source,
+        root: bool,
+    ) -> Result<(PortNets, PortNets)> {
         let cerr = |needle: &str, msg: String| Error::Compile(format!("{}{msg}", src.at(needle)));
         let mut inports = Vec::new();
         for (k, ip) in d.inports.iter().enumerate() {
@@ -144,30 +195,58 @@ impl Flattener<'_> {
             }
             let net = if root {
                 let idx = self.roots.len();
-                self.roots.push(RootInput { name: ip.name.clone(), quantity: ip.quantity, slot: 0, default: ip.default });
+                self.roots.push(RootInput {
+                    name: ip.name.clone(),
+                    quantity: ip.quantity,
+                    slot: 0,
+                    default: ip.default,
+                });
                 let _ = k;
                 self.new_net(Net::Root(idx), ip.quantity)
             } else {
-                self.new_net(Net::Alias { target: None, path: format!("{prefix}{}", ip.name) }, ip.quantity)
+                self.new_net(
+                    Net::Alias {
+                        target: None,
+                        path: format!("{prefix}{}", ip.name),
+                    },
+                    ip.quantity,
+                )
             };
             inports.push((ip.name.clone(), net));
         }
         let mut locals: HashMap<String, Local> = HashMap::new();
         for (name, def) in &d.blocks {
             if name.is_empty() || name.contains('.') || name.contains('/') {
-                return Err(cerr(&format!("\"{name}\""), format!("block name '{name}' must be non-empty and contain no '.' or '/'")));
+                return Err(cerr(
+                    &format!("\"{name}\""),
+                    format!("block name '{name}' must be non-empty and contain no '.' or '/'"),
+                ));
             }
             if d.inports.iter().any(|i| &i.name == name) {
-                return Err(cerr(&format!("\"{name}\""), format!("block '{name}' has the same name as an inport")));
+                return Err(cerr(
+                    &format!("\"{name}\""),
+                    format!("block '{name}' has the same name as an inport"),
+                ));
             }
             let path = format!("{prefix}{name}");
             if def.kind == "subsystem" {
                 let (child, child_src) = match (&def.file, &def.inline) {
                     (Some(f), _) => {
                         let p = src.dir().join(f);
-                        let canon = p.canonicalize().map_err(|e| cerr(f, format!("subsystem '{path}': file '{}' not found ({e})", p.display())))?;
+                        let canon = p.canonicalize().map_err(|e| {
+                            cerr(
+                                f,
+                                format!(
+                                    "subsystem '{path}': file '{}' not found ({e})",
+                                    p.display()
+                                ),
+                            )
+                        })?;
                         if self.stack.contains(&canon) {
-                            return Err(cerr(f, format!("subsystem '{path}': '{}' includes itself", p.display())));
+                            return Err(cerr(
+                                f,
+                                format!("subsystem '{path}': '{}' includes itself", p.display()),
+                            ));
                         }
                         self.stack.push(canon);
                         (load_diagram(&p)?, Source::file(&p))
@@ -176,33 +255,63 @@ impl Flattener<'_> {
                         self.stack.push(PathBuf::from(format!("<inline {path}>")));
                         ((**inner).clone(), src.clone())
                     }
-                    (None, None) => return Err(cerr(&format!("\"{name}\""), format!("subsystem '{path}' needs `file` or `inline`"))),
+                    (None, None) => {
+                        return Err(cerr(
+                            &format!("\"{name}\""),
+                            format!("subsystem '{path}' needs `file` or `inline`"),
+                        ))
+                    }
                 };
                 let mut child_over = Scope::new();
                 for (pn, pv) in &def.params {
                     let v = match pv {
                         ParamValue::Number(v) => *v,
-                        ParamValue::Text(t) => eval(t, scope).map_err(|e| cerr(&format!("\"{name}\""), format!("subsystem '{path}', parameter '{pn}': {e}")))?,
-                        _ => return Err(cerr(&format!("\"{name}\""), format!("subsystem '{path}', parameter '{pn}': expected a number"))),
+                        ParamValue::Text(t) => eval(t, scope).map_err(|e| {
+                            cerr(
+                                &format!("\"{name}\""),
+                                format!("subsystem '{path}', parameter '{pn}': {e}"),
+                            )
+                        })?,
+                        _ => {
+                            return Err(cerr(
+                                &format!("\"{name}\""),
+                                format!("subsystem '{path}', parameter '{pn}': expected a number"),
+                            ))
+                        }
                     };
                     child_over.insert(pn.clone(), v);
                 }
-                let child_scope = resolve_parameters(&child, &child_over, &child_src).map_err(|e| Error::Compile(format!("subsystem '{path}': {e}")))?;
-                let (ins, outs) = self.flatten(&child, &format!("{path}/"), &child_scope, &child_src, false)?;
+                let child_scope = resolve_parameters(&child, &child_over, &child_src)
+                    .map_err(|e| Error::Compile(format!("subsystem '{path}': {e}")))?;
+                let (ins, outs) =
+                    self.flatten(&child, &format!("{path}/"), &child_scope, &child_src, false)?;
                 self.stack.pop();
-                locals.insert(name.clone(), Local::Sub { inports: ins, outports: outs });
+                locals.insert(
+                    name.clone(),
+                    Local::Sub {
+                        inports: ins,
+                        outports: outs,
+                    },
+                );
                 continue;
             }
             let Some(kind) = self.registry.get(&def.kind) else {
                 return Err(cerr(
                     &format!("\"{name}\""),
-                    format!("block '{path}': unknown block type '{}'{}", def.kind, did_you_mean(&def.kind, self.registry.names().chain(["subsystem"]))),
+                    format!(
+                        "block '{path}': unknown block type '{}'{}",
+                        def.kind,
+                        did_you_mean(&def.kind, self.registry.names().chain(["subsystem"]))
+                    ),
                 ));
             };
             let params = Params::new(&def.params, scope);
             let built = (kind.build)(&params).map_err(|e| {
                 let what = match &e.param {
-                    Some(p) => format!("block '{path}' ({}), parameter '{p}': {}", def.kind, e.message),
+                    Some(p) => format!(
+                        "block '{path}' ({}), parameter '{p}': {}",
+                        def.kind, e.message
+                    ),
                     None => format!("block '{path}' ({}): {}", def.kind, e.message),
                 };
                 cerr(&format!("\"{name}\""), what)
@@ -211,7 +320,12 @@ impl Flattener<'_> {
                 let known: Vec<String> = params.used().into_iter().map(|u| u.name).collect();
                 return Err(cerr(
                     &format!("\"{bad}\""),
-                    format!("block '{path}' ({}): unknown parameter '{bad}'{} (parameters: {})", def.kind, did_you_mean(bad, known.iter().map(|s| s.as_str())), known.join(", ")),
+                    format!(
+                        "block '{path}' ({}): unknown parameter '{bad}'{} (parameters: {})",
+                        def.kind,
+                        did_you_mean(bad, known.iter().map(|s| s.as_str())),
+                        known.join(", ")
+                    ),
                 ));
             }
             let idx = self.blocks.len();
@@ -222,33 +336,62 @@ impl Flattener<'_> {
                 })
                 .collect();
             let n_in = built.spec.inputs.len();
-            self.blocks.push(FlatBlock { path, kind: def.kind.clone(), built, inputs: vec![None; n_in], outputs });
+            self.blocks.push(FlatBlock {
+                path,
+                kind: def.kind.clone(),
+                built,
+                inputs: vec![None; n_in],
+                outputs,
+            });
             locals.insert(name.clone(), Local::Prim(idx));
         }
 
         // Wires
         for w in &d.wires {
             let here = format!("\"{}\"", w.from);
-            let from = self.source_net(&w.from, &inports, &locals, prefix).map_err(|m| cerr(&here, m))?;
+            let from = self
+                .source_net(&w.from, &inports, &locals, prefix)
+                .map_err(|m| cerr(&here, m))?;
             for to in &w.to {
                 let at = format!("\"{to}\"");
-                self.connect(from, &w.from, to, &locals, prefix).map_err(|m| cerr(&at, m))?;
+                self.connect(from, &w.from, to, &locals, prefix)
+                    .map_err(|m| cerr(&at, m))?;
             }
         }
         let mut outports = Vec::new();
         for op in &d.outports {
-            let net = self.source_net(&op.from, &inports, &locals, prefix).map_err(|m| cerr(&format!("\"{}\"", op.from), format!("outport '{}': {m}", op.name)))?;
+            let net = self
+                .source_net(&op.from, &inports, &locals, prefix)
+                .map_err(|m| {
+                    cerr(
+                        &format!("\"{}\"", op.from),
+                        format!("outport '{}': {m}", op.name),
+                    )
+                })?;
             outports.push((op.name.clone(), net));
         }
         Ok((inports, outports))
     }
 
-    fn source_net(&self, path: &str, inports: &[(String, NetId)], locals: &HashMap<String, Local>, prefix: &str) -> std::result::Result<NetId, String> {
+    fn source_net(
+        &self,
+        path: &str,
+        inports: &[(String, NetId)],
+        locals: &HashMap<String, Local>,
+        prefix: &str,
+    ) -> std::result::Result<NetId, String> {
         let (blk, port) = Diagram::split_port(path);
         let Some(port) = port else {
-            return inports.iter().find(|(n, _)| n == blk).map(|(_, id)| *id).ok_or_else(|| {
-                format!("no inport '{prefix}{blk}'{}", did_you_mean(blk, inports.iter().map(|(n, _)| n.as_str())))
-            });
+            return inports
+                .iter()
+                .find(|(n, _)| n == blk)
+                .map(|(_, id)| *id)
+                .ok_or_else(|| {
+                    format!(
+                        "no inport '{prefix}{blk}'{}",
+                        did_you_mean(blk, inports.iter().map(|(n, _)| n.as_str()))
+                    )
+                });
         };
         match locals.get(blk) {
             None => Err(format!("wire from '{prefix}{path}': no block '{prefix}{blk}'{}", did_you_mean(blk, locals.keys().map(|s| s.as_str())))),
@@ -270,7 +413,14 @@ impl Flattener<'_> {
         }
     }
 
-    fn connect(&mut self, from: NetId, from_path: &str, to: &str, locals: &HashMap<String, Local>, prefix: &str) -> std::result::Result<(), String> {
+    fn connect(
+        &mut self,
+        from: NetId,
+        from_path: &str,
+        to: &str,
+        locals: &HashMap<String, Local>,
+        prefix: &str,
+    ) -> std::result::Result<(), String> {
         let (blk, port) = Diagram::split_port(to);
         let Some(port) = port else {
             return Err(format!("wire to '{prefix}{to}': expected `block.port`"));
@@ -280,7 +430,10 @@ impl Flattener<'_> {
             format!("wire from '{prefix}{from_path}' ({q_from}) to '{prefix}{to}' ({q_to}): quantities differ")
         };
         match locals.get(blk) {
-            None => Err(format!("wire to '{prefix}{to}': no block '{prefix}{blk}'{}", did_you_mean(blk, locals.keys().map(|s| s.as_str())))),
+            None => Err(format!(
+                "wire to '{prefix}{to}': no block '{prefix}{blk}'{}",
+                did_you_mean(blk, locals.keys().map(|s| s.as_str()))
+            )),
             Some(Local::Prim(b)) => {
                 let fb = &self.blocks[*b];
                 let Some(i) = fb.built.spec.input_index(port) else {
@@ -296,7 +449,9 @@ impl Flattener<'_> {
                     return Err(mismatch(q_to));
                 }
                 if fb.inputs[i].is_some() {
-                    return Err(format!("wire to '{prefix}{to}': input is already connected"));
+                    return Err(format!(
+                        "wire to '{prefix}{to}': input is already connected"
+                    ));
                 }
                 self.blocks[*b].inputs[i] = Some(from);
                 Ok(())
@@ -310,11 +465,15 @@ impl Flattener<'_> {
                     return Err(mismatch(q_to));
                 }
                 match &mut self.nets[*net] {
-                    Net::Alias { target: t @ None, .. } => {
+                    Net::Alias {
+                        target: t @ None, ..
+                    } => {
                         *t = Some(from);
                         Ok(())
                     }
-                    _ => Err(format!("wire to '{prefix}{to}': input is already connected")),
+                    _ => Err(format!(
+                        "wire to '{prefix}{to}': input is already connected"
+                    )),
                 }
             }
         }
@@ -322,9 +481,21 @@ impl Flattener<'_> {
 }
 
 /// Compiles a diagram with the block kinds of `registry`.
-pub fn compile(d: &Diagram, registry: &Registry, src: &Source, overrides: &Scope) -> Result<Compiled> {
+pub fn compile(
+    d: &Diagram,
+    registry: &Registry,
+    src: &Source,
+    overrides: &Scope,
+) -> Result<Compiled> {
     let scope = resolve_parameters(d, overrides, src)?;
-    let mut fl = Flattener { registry, blocks: Vec::new(), nets: Vec::new(), quantity: Vec::new(), roots: Vec::new(), stack: Vec::new() };
+    let mut fl = Flattener {
+        registry,
+        blocks: Vec::new(),
+        nets: Vec::new(),
+        quantity: Vec::new(),
+        roots: Vec::new(),
+        stack: Vec::new(),
+    };
     if let Some(p) = src.path.as_ref().and_then(|p| p.canonicalize().ok()) {
         fl.stack.push(p);
     }
@@ -372,9 +543,23 @@ pub fn compile(d: &Diagram, registry: &Registry, src: &Source, overrides: &Scope
         for (i, net) in b.inputs.iter().enumerate() {
             let port = &b.built.spec.inputs[i];
             let Some(net) = net else {
-                return Err(Error::Compile(format!("{}block '{}' ({}): input '{}' ({}) is not connected", src.at(&format!("\"{}\"", b.path)), b.path, b.kind, port.name, port.quantity)));
+                return Err(Error::Compile(format!(
+                    "{}block '{}' ({}): input '{}' ({}) is not connected",
+                    src.at(&format!("\"{}\"", b.path)),
+                    b.path,
+                    b.kind,
+                    port.name,
+                    port.quantity
+                )));
             };
-            let net = fl.resolve(*net).map_err(|m| Error::Compile(format!("{}block '{}': input '{}': {m}", src.at(&b.path), b.path, port.name)))?;
+            let net = fl.resolve(*net).map_err(|m| {
+                Error::Compile(format!(
+                    "{}block '{}': input '{}': {m}",
+                    src.at(&b.path),
+                    b.path,
+                    port.name
+                ))
+            })?;
             input_map.push(slot_of_net[net]);
             if let Net::Driver { block, .. } = fl.nets[net] {
                 producer[bi].push((block, port.direct || b.built.spec.constraint));
@@ -383,8 +568,14 @@ pub fn compile(d: &Diagram, registry: &Registry, src: &Source, overrides: &Scope
     }
     let mut outputs = Vec::new();
     for (name, net) in outs {
-        let net = fl.resolve(net).map_err(|m| Error::Compile(format!("{}outport '{name}': {m}", src.name())))?;
-        outputs.push(OutSignal { name, quantity: fl.quantity[net], slot: slot_of_net[net] });
+        let net = fl
+            .resolve(net)
+            .map_err(|m| Error::Compile(format!("{}outport '{name}': {m}", src.name())))?;
+        outputs.push(OutSignal {
+            name,
+            quantity: fl.quantity[net],
+            slot: slot_of_net[net],
+        });
     }
 
     // Evaluation order and algebraic loops.
@@ -411,7 +602,16 @@ pub fn compile(d: &Diagram, registry: &Registry, src: &Source, overrides: &Scope
             schedule.push(Step::Block(b0));
             continue;
         }
-        let lp = plan_loop(&members, &g, &nodes, &fl.blocks, &slots, &signal_quantity, &input_map).map_err(Error::Compile)?;
+        let lp = plan_loop(
+            &members,
+            &g,
+            &nodes,
+            &fl.blocks,
+            &slots,
+            &signal_quantity,
+            &input_map,
+        )
+        .map_err(Error::Compile)?;
         schedule.push(Step::Loop(loops.len()));
         loops.push(lp);
     }
@@ -427,13 +627,20 @@ pub fn compile(d: &Diagram, registry: &Registry, src: &Source, overrides: &Scope
         .iter()
         .flat_map(|s| match *s {
             Step::Block(b) => vec![b],
-            Step::Loop(l) => loops[l].order.iter().chain(&loops[l].torn).copied().collect(),
+            Step::Loop(l) => loops[l]
+                .order
+                .iter()
+                .chain(&loops[l].torn)
+                .copied()
+                .collect(),
         })
         .collect();
     for (bi, b) in fl.blocks.iter().enumerate() {
         let spec = &b.built.spec;
         let s = &slots[bi];
-        b.built.block.init(&mut x0[s.states.clone()], &mut d0[s.discrete.clone()]);
+        b.built
+            .block
+            .init(&mut x0[s.states.clone()], &mut d0[s.discrete.clone()]);
         for st in &spec.states {
             state_names.push(format!("{}.{}", b.path, st.name));
             state_scale.push(st.quantity.typical_scale());
@@ -451,7 +658,10 @@ pub fn compile(d: &Diagram, registry: &Registry, src: &Source, overrides: &Scope
         match fl.blocks[bi].built.spec.sample_time {
             SampleTime::Discrete(p) => {
                 if !(p > 0.0 && p.is_finite()) {
-                    return Err(Error::Compile(format!("block '{}': sample time must be > 0, got {p}", fl.blocks[bi].path)));
+                    return Err(Error::Compile(format!(
+                        "block '{}': sample time must be > 0, got {p}",
+                        fl.blocks[bi].path
+                    )));
                 }
                 match rates.iter_mut().find(|r| (r.0 - p).abs() <= 1e-12 * p) {
                     Some(r) => r.1.push(bi),
@@ -463,8 +673,18 @@ pub fn compile(d: &Diagram, registry: &Registry, src: &Source, overrides: &Scope
         }
     }
     rates.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let max_in = fl.blocks.iter().map(|b| b.built.spec.inputs.len()).max().unwrap_or(0);
-    let max_out = fl.blocks.iter().map(|b| b.built.spec.outputs.len()).max().unwrap_or(0);
+    let max_in = fl
+        .blocks
+        .iter()
+        .map(|b| b.built.spec.inputs.len())
+        .max()
+        .unwrap_or(0);
+    let max_out = fl
+        .blocks
+        .iter()
+        .map(|b| b.built.spec.outputs.len())
+        .max()
+        .unwrap_or(0);
     let mut signals = vec![0.0; signal_names.len()];
     for r in &fl.roots {
         signals[r.slot] = r.default;
@@ -505,9 +725,17 @@ fn plan_loop(
     input_map: &[usize],
 ) -> std::result::Result<AlgebraicLoop, String> {
     let in_loop = |b: usize| members.contains(&b);
-    let mut torn: Vec<usize> = members.iter().copied().filter(|&b| blocks[b].built.spec.constraint).collect();
+    let mut torn: Vec<usize> = members
+        .iter()
+        .copied()
+        .filter(|&b| blocks[b].built.spec.constraint)
+        .collect();
     loop {
-        let rest: Vec<usize> = members.iter().copied().filter(|b| !torn.contains(b)).collect();
+        let rest: Vec<usize> = members
+            .iter()
+            .copied()
+            .filter(|b| !torn.contains(b))
+            .collect();
         let mut sub: DiGraph<usize, ()> = DiGraph::new();
         let idx: HashMap<usize, NodeIndex> = rest.iter().map(|&b| (b, sub.add_node(b))).collect();
         for &b in &rest {
@@ -529,23 +757,46 @@ fn plan_loop(
                     let s = &slots[b];
                     let is_c = blocks[b].built.spec.constraint;
                     if is_c && s.inputs.is_empty() {
-                        return Err(format!("block '{}': a constraint block needs inputs", blocks[b].path));
+                        return Err(format!(
+                            "block '{}': a constraint block needs inputs",
+                            blocks[b].path
+                        ));
                     }
                     constraint.push(is_c);
                     for (j, slot) in s.outputs.clone().enumerate() {
                         unknowns.push(slot);
                         let q = signal_quantity[slot].typical_scale();
                         scale.push(q);
-                        residual_scale.push(if is_c { signal_quantity[input_map[s.inputs.start + j.min(s.inputs.len() - 1)]].typical_scale() } else { q });
+                        residual_scale.push(if is_c {
+                            signal_quantity[input_map[s.inputs.start + j.min(s.inputs.len() - 1)]]
+                                .typical_scale()
+                        } else {
+                            q
+                        });
                     }
                 }
-                let names = members.iter().map(|&b| blocks[b].path.as_str()).collect::<Vec<_>>().join(" -> ");
-                return Ok(AlgebraicLoop::new(order, torn, constraint, unknowns, scale, residual_scale, names));
+                let names = members
+                    .iter()
+                    .map(|&b| blocks[b].path.as_str())
+                    .collect::<Vec<_>>()
+                    .join(" -> ");
+                return Ok(AlgebraicLoop::new(
+                    order,
+                    torn,
+                    constraint,
+                    unknowns,
+                    scale,
+                    residual_scale,
+                    names,
+                ));
             }
             Err(cycle) => {
                 let start = sub[cycle.node_id()];
                 // tear the block in this cycle's component with the most loop consumers
-                let comp = tarjan_scc(&sub).into_iter().find(|c| c.iter().any(|n| sub[*n] == start)).unwrap_or_default();
+                let comp = tarjan_scc(&sub)
+                    .into_iter()
+                    .find(|c| c.iter().any(|n| sub[*n] == start))
+                    .unwrap_or_default();
                 let best = comp
                     .iter()
                     .map(|n| sub[*n])

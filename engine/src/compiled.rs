@@ -4,7 +4,7 @@
 
 use crate::block::{Block, Io, SampleTime};
 use crate::error::SimError;
-use crate::linalg::{lu_factor, lu_solve};
+use crate::solver::dense::{lu_factor, lu_solve};
 use crate::units::Quantity;
 
 /// Where one block's data lives in the shared buffers.
@@ -49,7 +49,15 @@ pub(crate) struct AlgebraicLoop {
 }
 
 impl AlgebraicLoop {
-    pub fn new(order: Vec<usize>, torn: Vec<usize>, constraint: Vec<bool>, unknowns: Vec<usize>, scale: Vec<f64>, residual_scale: Vec<f64>, names: String) -> Self {
+    pub fn new(
+        order: Vec<usize>,
+        torn: Vec<usize>,
+        constraint: Vec<bool>,
+        unknowns: Vec<usize>,
+        scale: Vec<f64>,
+        residual_scale: Vec<f64>,
+        names: String,
+    ) -> Self {
         let n = unknowns.len();
         AlgebraicLoop {
             order,
@@ -141,12 +149,23 @@ fn eval_block(
     for (k, &src) in input_map[s.inputs.clone()].iter().enumerate() {
         scratch_u[k] = signals[src];
     }
-    let io = Io { t, u: &scratch_u[..n], x: &x[s.states.clone()], d: &d[s.discrete.clone()] };
+    let io = Io {
+        t,
+        u: &scratch_u[..n],
+        x: &x[s.states.clone()],
+        d: &d[s.discrete.clone()],
+    };
     blocks[b].outputs(&io, &mut signals[s.outputs.clone()]);
 }
 
 fn norm_inf(v: &[f64]) -> f64 {
-    v.iter().fold(0.0f64, |m, &a| if a.is_nan() { f64::INFINITY } else { m.max(a.abs()) })
+    v.iter().fold(0.0f64, |m, &a| {
+        if a.is_nan() {
+            f64::INFINITY
+        } else {
+            m.max(a.abs())
+        }
+    })
 }
 
 impl Compiled {
@@ -187,7 +206,11 @@ impl Compiled {
     /// The signal named `block.port` (subsystem blocks as `sub/block`), or an inport.
     pub fn probe(&self, path: &str) -> Option<OutSignal> {
         let slot = self.signal_names.iter().position(|n| n == path)?;
-        Some(OutSignal { name: path.to_string(), quantity: self.signal_quantity[slot], slot })
+        Some(OutSignal {
+            name: path.to_string(),
+            quantity: self.signal_quantity[slot],
+            slot,
+        })
     }
     /// Names of all signals (for probes and the editor's scopes).
     pub fn signal_names(&self) -> &[String] {
@@ -208,7 +231,17 @@ impl Compiled {
     pub fn eval_outputs(&mut self, t: f64, x: &[f64]) -> Result<(), SimError> {
         for i in 0..self.schedule.len() {
             match self.schedule[i] {
-                Step::Block(b) => eval_block(b, t, x, &self.d, &self.blocks, &self.slots, &self.input_map, &mut self.signals, &mut self.scratch_u),
+                Step::Block(b) => eval_block(
+                    b,
+                    t,
+                    x,
+                    &self.d,
+                    &self.blocks,
+                    &self.slots,
+                    &self.input_map,
+                    &mut self.signals,
+                    &mut self.scratch_u,
+                ),
                 Step::Loop(l) => self.solve_loop(l, t, x)?,
             }
         }
@@ -227,7 +260,12 @@ impl Compiled {
             for (k, &src) in self.input_map[s.inputs.clone()].iter().enumerate() {
                 self.scratch_u[k] = self.signals[src];
             }
-            let io = Io { t, u: &self.scratch_u[..n], x: &x[s.states.clone()], d: &self.d[s.discrete.clone()] };
+            let io = Io {
+                t,
+                u: &self.scratch_u[..n],
+                x: &x[s.states.clone()],
+                d: &self.d[s.discrete.clone()],
+            };
             self.blocks[b].derivatives(&io, &mut dx[s.states.clone()]);
         }
         if dx.iter().any(|v| !v.is_finite()) {
@@ -241,13 +279,23 @@ impl Compiled {
         for step in &self.schedule {
             let members: Vec<usize> = match *step {
                 Step::Block(b) => vec![b],
-                Step::Loop(l) => self.loops[l].order.iter().chain(&self.loops[l].torn).copied().collect(),
+                Step::Loop(l) => self.loops[l]
+                    .order
+                    .iter()
+                    .chain(&self.loops[l].torn)
+                    .copied()
+                    .collect(),
             };
             for b in members {
                 let s = &self.slots[b];
                 for (k, &v) in self.signals[s.outputs.clone()].iter().enumerate() {
                     if !v.is_finite() {
-                        return SimError::NonFinite { t, block: self.info[b].path.clone(), what: format!("output '{}'", self.info[b].output_names[k]), value: v };
+                        return SimError::NonFinite {
+                            t,
+                            block: self.info[b].path.clone(),
+                            what: format!("output '{}'", self.info[b].output_names[k]),
+                            value: v,
+                        };
                     }
                 }
             }
@@ -255,11 +303,19 @@ impl Compiled {
         for (b, s) in self.slots.iter().enumerate() {
             for (k, &v) in dx[s.states.clone()].iter().enumerate() {
                 if !v.is_finite() {
-                    return SimError::NonFinite { t, block: self.info[b].path.clone(), what: format!("derivative of state '{}'", self.info[b].state_names[k]), value: v };
+                    return SimError::NonFinite {
+                        t,
+                        block: self.info[b].path.clone(),
+                        what: format!("derivative of state '{}'", self.info[b].state_names[k]),
+                        value: v,
+                    };
                 }
             }
         }
-        SimError::Other { t, message: "a derivative is not finite".into() }
+        SimError::Other {
+            t,
+            message: "a derivative is not finite".into(),
+        }
     }
 
     /// Evaluates the loop's residual for the scaled guess in `lp.z`, into `out`.
@@ -292,7 +348,12 @@ impl Compiled {
                 scratch_u[j] = signals[src];
             }
             let n_out = s.outputs.len();
-            let io = Io { t, u: &scratch_u[..n_in], x: &x[s.states.clone()], d: &d[s.discrete.clone()] };
+            let io = Io {
+                t,
+                u: &scratch_u[..n_in],
+                x: &x[s.states.clone()],
+                d: &d[s.discrete.clone()],
+            };
             if lp.constraint[ti] {
                 blocks[b].residuals(&io, &mut scratch_y[..n_out]);
                 for j in 0..n_out {
@@ -301,7 +362,8 @@ impl Compiled {
             } else {
                 blocks[b].outputs(&io, &mut scratch_y[..n_out]);
                 for j in 0..n_out {
-                    out[k + j] = (scratch_y[j] - signals[s.outputs.start + j]) / lp.residual_scale[k + j];
+                    out[k + j] =
+                        (scratch_y[j] - signals[s.outputs.start + j]) / lp.residual_scale[k + j];
                 }
             }
             k += n_out;
@@ -324,7 +386,20 @@ impl Compiled {
         let lp = &self.loops[l];
         macro_rules! residual {
             ($z:expr, $out:expr) => {
-                Self::loop_residual(lp, $z, $out, t, x, &self.d, &self.blocks, &self.slots, &self.input_map, &mut self.signals, &mut self.scratch_u, &mut self.scratch_y)
+                Self::loop_residual(
+                    lp,
+                    $z,
+                    $out,
+                    t,
+                    x,
+                    &self.d,
+                    &self.blocks,
+                    &self.slots,
+                    &self.input_map,
+                    &mut self.signals,
+                    &mut self.scratch_u,
+                    &mut self.scratch_y,
+                )
             };
         }
         residual!(&z, &mut r);
@@ -344,7 +419,7 @@ impl Compiled {
                     jac[i * n + j] = (rt[i] - r[i]) / h;
                 }
             }
-            if !lu_factor(&mut jac, n, &mut piv) {
+            if lu_factor(&mut jac, n, &mut piv).is_err() {
                 break;
             }
             for i in 0..n {
@@ -383,7 +458,11 @@ impl Compiled {
         lp.jac = jac;
         lp.piv = piv;
         if !ok {
-            return Err(SimError::LoopFailed { t, blocks: names, residual: norm });
+            return Err(SimError::LoopFailed {
+                t,
+                blocks: names,
+                residual: norm,
+            });
         }
         Ok(())
     }
@@ -399,29 +478,51 @@ impl Compiled {
             for (k, &src) in self.input_map[s.inputs.clone()].iter().enumerate() {
                 self.scratch_u[k] = self.signals[src];
             }
-            let io = Io { t, u: &self.scratch_u[..n], x: &x[s.states.clone()], d: &self.d[s.discrete.clone()] };
+            let io = Io {
+                t,
+                u: &self.scratch_u[..n],
+                x: &x[s.states.clone()],
+                d: &self.d[s.discrete.clone()],
+            };
             self.blocks[b].zero_crossings(&io, &mut g[s.crossings.clone()]);
         }
     }
 
-    fn call_update(&mut self, b: usize, t: f64, x: &mut [f64], f: impl FnOnce(&mut dyn Block, f64, &[f64], &mut [f64], &mut [f64])) {
+    fn call_update(
+        &mut self,
+        b: usize,
+        t: f64,
+        x: &mut [f64],
+        f: impl FnOnce(&mut dyn Block, f64, &[f64], &mut [f64], &mut [f64]),
+    ) {
         let s = self.slots[b].clone();
         let n = s.inputs.len();
         for (k, &src) in self.input_map[s.inputs.clone()].iter().enumerate() {
             self.scratch_u[k] = self.signals[src];
         }
-        f(self.blocks[b].as_mut(), t, &self.scratch_u[..n], &mut x[s.states.clone()], &mut self.d[s.discrete.clone()]);
+        f(
+            self.blocks[b].as_mut(),
+            t,
+            &self.scratch_u[..n],
+            &mut x[s.states.clone()],
+            &mut self.d[s.discrete.clone()],
+        );
     }
 
     /// Local index of global crossing `k` within its block.
     pub(crate) fn crossing_owner(&self, k: usize) -> Option<(usize, usize)> {
-        self.slots.iter().position(|s| s.crossings.contains(&k)).map(|b| (b, k - self.slots[b].crossings.start))
+        self.slots
+            .iter()
+            .position(|s| s.crossings.contains(&k))
+            .map(|b| (b, k - self.slots[b].crossings.start))
     }
 
     /// Runs the event handler of crossing `k` (global index) at (t, x).
     pub fn handle_crossing(&mut self, k: usize, t: f64, x: &mut [f64]) {
         if let Some((b, local)) = self.crossing_owner(k) {
-            self.call_update(b, t, x, |blk, t, u, x, d| blk.on_zero_crossing(local, t, u, x, d));
+            self.call_update(b, t, x, |blk, t, u, x, d| {
+                blk.on_zero_crossing(local, t, u, x, d)
+            });
         }
     }
 
@@ -429,14 +530,21 @@ impl Compiled {
     /// evaluation order, each seeing the fresh outputs of the blocks before it.
     pub fn sample_hit(&mut self, t: f64, x: &mut [f64], hits: &[bool]) -> Result<(), SimError> {
         self.eval_outputs(t, x)?;
-        for r in 0..self.rates.len() {
-            if !hits[r] {
-                continue;
-            }
+        for (r, _) in hits.iter().enumerate().filter(|(_, hit)| **hit) {
             for i in 0..self.rates[r].1.len() {
                 let b = self.rates[r].1[i];
                 self.call_update(b, t, x, |blk, t, u, x, d| blk.update(t, u, x, d));
-                eval_block(b, t, x, &self.d, &self.blocks, &self.slots, &self.input_map, &mut self.signals, &mut self.scratch_u);
+                eval_block(
+                    b,
+                    t,
+                    x,
+                    &self.d,
+                    &self.blocks,
+                    &self.slots,
+                    &self.input_map,
+                    &mut self.signals,
+                    &mut self.scratch_u,
+                );
             }
         }
         self.eval_outputs(t, x)
@@ -454,4 +562,3 @@ impl Compiled {
         !self.every_step.is_empty()
     }
 }
-

@@ -107,7 +107,11 @@ pub struct Outport {
 #[serde(deny_unknown_fields)]
 pub struct BlockDef {
     pub kind: String,
-    #[serde(default, skip_serializing_if = "IndexMap::is_empty", deserialize_with = "unique_keys")]
+    #[serde(
+        default,
+        skip_serializing_if = "IndexMap::is_empty",
+        deserialize_with = "unique_keys"
+    )]
     pub params: IndexMap<String, ParamValue>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub file: Option<String>,
@@ -199,7 +203,10 @@ where
         fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
             f.write_str("a map with unique names")
         }
-        fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<Self::Value, A::Error> {
+        fn visit_map<A: serde::de::MapAccess<'de>>(
+            self,
+            mut map: A,
+        ) -> Result<Self::Value, A::Error> {
             let mut out = IndexMap::new();
             while let Some((k, v)) = map.next_entry::<String, V>()? {
                 if out.contains_key(&k) {

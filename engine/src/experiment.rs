@@ -24,15 +24,27 @@ pub struct Model {
 impl Model {
     pub fn load(path: &Path) -> Result<Model> {
         let diagram = load_diagram(path)?;
-        Ok(Model { diagram, source: Source::file(path) })
+        Ok(Model {
+            diagram,
+            source: Source::file(path),
+        })
     }
     /// A model from text (embedded examples, tests); `dir` resolves subsystem files.
     pub fn from_text(text: &str, name: &str) -> Result<Model> {
         let diagram = parse_diagram(text, name)?;
-        Ok(Model { diagram, source: Source { path: Some(PathBuf::from(name)), text: text.into() } })
+        Ok(Model {
+            diagram,
+            source: Source {
+                path: Some(PathBuf::from(name)),
+                text: text.into(),
+            },
+        })
     }
     pub fn from_diagram(diagram: Diagram) -> Model {
-        Model { diagram, source: Source::default() }
+        Model {
+            diagram,
+            source: Source::default(),
+        }
     }
     pub fn compile(&self, registry: &Registry, overrides: &Scope) -> Result<Compiled> {
         compile(&self.diagram, registry, &self.source, overrides)
@@ -54,9 +66,22 @@ pub struct Experiment {
 
 impl Experiment {
     pub fn from_file(path: &Path, maps: &[ColumnMap]) -> Result<Experiment> {
-        let table = read_table(path, &ReadOptions { maps: maps.to_vec(), keep: None })?;
-        let name = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
-        Ok(Experiment { name, table, overrides: Scope::new() })
+        let table = read_table(
+            path,
+            &ReadOptions {
+                maps: maps.to_vec(),
+                keep: None,
+            },
+        )?;
+        let name = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().to_string())
+            .unwrap_or_default();
+        Ok(Experiment {
+            name,
+            table,
+            overrides: Scope::new(),
+        })
     }
 }
 
@@ -84,17 +109,30 @@ pub struct SuiteEntry {
 
 /// Loads every experiment of a suite file.
 pub fn load_suite(path: &Path) -> Result<Vec<Experiment>> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::Load(format!("{}: cannot read: {e}", path.display())))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Error::Load(format!("{}: cannot read: {e}", path.display())))?;
     let suite: Suite = ron::Options::default()
         .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
         .from_str(text.trim_start_matches("Suite"))
-        .map_err(|e| Error::Load(format!("{}:{}:{}: {}", path.display(), e.span.start.line, e.span.start.col, e.code)))?;
+        .map_err(|e| {
+            Error::Load(format!(
+                "{}:{}:{}: {}",
+                path.display(),
+                e.span.start.line,
+                e.span.start.col,
+                e.code
+            ))
+        })?;
     let dir = path.parent().unwrap_or(Path::new("."));
     suite
         .experiments
         .iter()
         .map(|e| {
-            let maps = e.maps.iter().map(|m| m.parse::<ColumnMap>()).collect::<Result<Vec<_>>>()?;
+            let maps = e
+                .maps
+                .iter()
+                .map(|m| m.parse::<ColumnMap>())
+                .collect::<Result<Vec<_>>>()?;
             let mut exp = Experiment::from_file(&dir.join(&e.file), &maps)?;
             if !e.name.is_empty() {
                 exp.name = e.name.clone();
@@ -108,13 +146,27 @@ pub fn load_suite(path: &Path) -> Result<Vec<Experiment>> {
 /// Which inports the table drives, as series; the others keep their defaults.
 pub fn inputs_from_table(model: &Compiled, table: &Table) -> Inputs {
     Inputs {
-        series: model.inputs().iter().map(|ip| table.column(&ip.name).map(|c| Series::new(table.time.clone(), c.to_vec()))).collect(),
+        series: model
+            .inputs()
+            .iter()
+            .map(|ip| {
+                table
+                    .column(&ip.name)
+                    .map(|c| Series::new(table.time.clone(), c.to_vec()))
+            })
+            .collect(),
     }
 }
 
 /// Simulates `exp` on `model` (parameters: `overrides`, then the experiment's own),
 /// with outputs at the data's time stamps.
-pub fn run_experiment(model: &Model, registry: &Registry, overrides: &Scope, exp: &Experiment, sim: &Simulation) -> Result<Trace> {
+pub fn run_experiment(
+    model: &Model,
+    registry: &Registry,
+    overrides: &Scope,
+    exp: &Experiment,
+    sim: &Simulation,
+) -> Result<Trace> {
     let mut scope = overrides.clone();
     for (k, v) in &exp.overrides {
         scope.insert(k.clone(), *v);
@@ -124,12 +176,27 @@ pub fn run_experiment(model: &Model, registry: &Registry, overrides: &Scope, exp
 }
 
 /// Runs a compiled model over a table's time span and stamps.
-pub fn run_compiled(compiled: &mut Compiled, table: &Table, sim: &Simulation, probes: &[String], progress: &mut dyn FnMut(f64) -> bool) -> Result<Trace> {
+pub fn run_compiled(
+    compiled: &mut Compiled,
+    table: &Table,
+    sim: &Simulation,
+    probes: &[String],
+    progress: &mut dyn FnMut(f64) -> bool,
+) -> Result<Trace> {
     let t = &table.time;
     if t.len() < 2 {
-        return Err(Error::Data(format!("{}: needs at least two rows of data", table.source)));
+        return Err(Error::Data(format!(
+            "{}: needs at least two rows of data",
+            table.source
+        )));
     }
     let mut inputs = inputs_from_table(compiled, table);
-    let spec = RunSpec { t_start: t[0], t_end: t[t.len() - 1], output_times: Some(t.clone()), breakpoints: t.clone(), probes: probes.to_vec() };
+    let spec = RunSpec {
+        t_start: t[0],
+        t_end: t[t.len() - 1],
+        output_times: Some(t.clone()),
+        breakpoints: t.clone(),
+        probes: probes.to_vec(),
+    };
     simulate(compiled, sim, &mut inputs, &spec, progress)
 }

@@ -13,7 +13,6 @@ pub mod error;
 pub mod experiment;
 pub mod expr;
 pub mod io;
-pub mod linalg;
 pub mod load;
 pub mod params;
 pub mod registry;

@@ -11,15 +11,24 @@ fn options() -> ron::Options {
 
 /// Parses a model from RON text; `source` names it in messages.
 pub fn parse_diagram(text: &str, source: &str) -> Result<Diagram> {
-    if text.trim().is_empty() || text.lines().all(|l| l.trim().is_empty() || l.trim_start().starts_with("//")) {
+    if text.trim().is_empty()
+        || text
+            .lines()
+            .all(|l| l.trim().is_empty() || l.trim_start().starts_with("//"))
+    {
         return Err(Error::Load(format!("{source}: empty model file (expected `Model(...)` or `(name: ..., blocks: {{...}}, ...)`)")));
     }
     if text.contains('\0') {
-        return Err(Error::Load(format!("{source}: not a text model file (binary data)")));
+        return Err(Error::Load(format!(
+            "{source}: not a text model file (binary data)"
+        )));
     }
     let body = strip_model_tag(text);
     let mut d: Diagram = options().from_str(&body).map_err(|e| {
-        Error::Load(format!("{source}:{}:{}: {}", e.span.start.line, e.span.start.col, e.code))
+        Error::Load(format!(
+            "{source}:{}:{}: {}",
+            e.span.start.line, e.span.start.col, e.code
+        ))
     })?;
     d.header = leading_comment(text);
     Ok(d)
@@ -27,14 +36,23 @@ pub fn parse_diagram(text: &str, source: &str) -> Result<Diagram> {
 
 /// Loads a model file.
 pub fn load_diagram(path: &Path) -> Result<Diagram> {
-    let bytes = std::fs::read(path).map_err(|e| Error::Load(format!("{}: cannot read: {e}", path.display())))?;
-    let text = String::from_utf8(bytes).map_err(|_| Error::Load(format!("{}: not a text model file (invalid UTF-8)", path.display())))?;
+    let bytes = std::fs::read(path)
+        .map_err(|e| Error::Load(format!("{}: cannot read: {e}", path.display())))?;
+    let text = String::from_utf8(bytes).map_err(|_| {
+        Error::Load(format!(
+            "{}: not a text model file (invalid UTF-8)",
+            path.display()
+        ))
+    })?;
     parse_diagram(&text, &path.display().to_string())
 }
 
 /// Renders a model as RON, with its header comment.
 pub fn to_ron(d: &Diagram) -> Result<String> {
-    let pretty = ron::ser::PrettyConfig::new().struct_names(false).indentor("    ".to_string()).compact_arrays(true);
+    let pretty = ron::ser::PrettyConfig::new()
+        .struct_names(false)
+        .indentor("    ".to_string())
+        .compact_arrays(true);
     let body = options()
         .to_string_pretty(d, pretty)
         .map_err(|e| Error::Usage(format!("cannot serialise model '{}': {e}", d.name)))?;
@@ -81,7 +99,10 @@ fn strip_model_tag(text: &str) -> String {
 }
 
 fn leading_comment(text: &str) -> String {
-    text.lines().take_while(|l| l.trim_start().starts_with("//")).map(|l| format!("{l}\n")).collect()
+    text.lines()
+        .take_while(|l| l.trim_start().starts_with("//"))
+        .map(|l| format!("{l}\n"))
+        .collect()
 }
 
 /// The 1-based line of the first occurrence of `needle` (for pointing errors at a file).
@@ -118,7 +139,11 @@ Model(
         let text = to_ron(&d).unwrap();
         let again = parse_diagram(&text, "again.ron").unwrap();
         assert_eq!(d, again);
-        assert_eq!(text, to_ron(&again).unwrap(), "save of a saved file is identical");
+        assert_eq!(
+            text,
+            to_ron(&again).unwrap(),
+            "save of a saved file is identical"
+        );
     }
 
     #[test]
@@ -128,9 +153,13 @@ Model(
         assert!(e.starts_with("tiny.ron:8:"), "{e}");
         let e = parse_diagram("", "empty.ron").unwrap_err().to_string();
         assert!(e.contains("empty model file"), "{e}");
-        let e = parse_diagram(&SMALL.replace("name: \"tiny\"", "name: 3"), "t.ron").unwrap_err().to_string();
+        let e = parse_diagram(&SMALL.replace("name: \"tiny\"", "name: 3"), "t.ron")
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("t.ron:4:"), "{e}");
-        let e = parse_diagram(&SMALL.replace("wires", "wirez"), "t.ron").unwrap_err().to_string();
+        let e = parse_diagram(&SMALL.replace("wires", "wirez"), "t.ron")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("wirez"), "{e}");
     }
 }

@@ -56,7 +56,9 @@ pub struct Inputs {
 impl Inputs {
     /// No data: every inport at its default.
     pub fn none(model: &Compiled) -> Self {
-        Inputs { series: vec![None; model.inputs().len()] }
+        Inputs {
+            series: vec![None; model.inputs().len()],
+        }
     }
 }
 
@@ -106,7 +108,17 @@ impl OdeSystem for System<'_> {
 }
 
 /// Cubic Hermite interpolation between two accepted points.
-fn hermite(t0: f64, x0: &[f64], f0: &[f64], t1: f64, x1: &[f64], f1: &[f64], t: f64, out: &mut [f64]) {
+#[allow(clippy::too_many_arguments)]
+fn hermite(
+    t0: f64,
+    x0: &[f64],
+    f0: &[f64],
+    t1: f64,
+    x1: &[f64],
+    f1: &[f64],
+    t: f64,
+    out: &mut [f64],
+) {
     let h = t1 - t0;
     let s = if h > 0.0 { (t - t0) / h } else { 1.0 };
     let (s2, s3) = (s * s, s * s * s);
@@ -121,31 +133,67 @@ fn hermite(t0: f64, x0: &[f64], f0: &[f64], t1: f64, x1: &[f64], f1: &[f64], t: 
 
 /// Runs `model` over `spec` with the solver settings of `sim`. `progress` gets the
 /// fraction done now and then and may return false to cancel.
-pub fn simulate(model: &mut Compiled, sim: &Simulation, inputs: &mut Inputs, spec: &RunSpec, progress: &mut dyn FnMut(f64) -> bool) -> Result<Trace, Error> {
+pub fn simulate(
+    model: &mut Compiled,
+    sim: &Simulation,
+    inputs: &mut Inputs,
+    spec: &RunSpec,
+    progress: &mut dyn FnMut(f64) -> bool,
+) -> Result<Trace, Error> {
     let n = model.n_states();
     let fixed = !matches!(sim.solver.as_str(), "stiff" | "rodas4" | "dopri5");
     let h_max = match (fixed, sim.dt) {
         (true, Some(dt)) if dt > 0.0 => dt,
-        (true, _) => return Err(Error::Usage(format!("solver '{}' needs a step: set simulation.dt or --dt", sim.solver))),
+        (true, _) => {
+            return Err(Error::Usage(format!(
+                "solver '{}' needs a step: set simulation.dt or --dt",
+                sim.solver
+            )))
+        }
         (false, Some(dt)) if dt > 0.0 => dt,
         (false, _) => f64::INFINITY,
     };
-    let tol = Tolerances { rtol: sim.rtol, atol: model.state_scales().iter().map(|s| s * sim.atol).collect(), h_max, h_min: 1e-13 };
-    let mut stepper = solver::by_name(&sim.solver, n.max(1), &tol)
-        .ok_or_else(|| Error::Usage(format!("unknown solver '{}' (solvers: {})", sim.solver, solver::SOLVER_NAMES.join(", "))))?;
-    if !(spec.t_end > spec.t_start) {
-        return Err(Error::Usage(format!("end time {} must be after start time {}", spec.t_end, spec.t_start)));
+    let tol = Tolerances {
+        rtol: sim.rtol,
+        atol: model.state_scales().iter().map(|s| s * sim.atol).collect(),
+        h_max,
+        h_min: 1e-13,
+    };
+    let mut stepper = solver::by_name(&sim.solver, n.max(1), &tol).ok_or_else(|| {
+        Error::Usage(format!(
+            "unknown solver '{}' (solvers: {})",
+            sim.solver,
+            solver::SOLVER_NAMES.join(", ")
+        ))
+    })?;
+    if spec.t_end.partial_cmp(&spec.t_start) != Some(std::cmp::Ordering::Greater) {
+        return Err(Error::Usage(format!(
+            "end time {} must be after start time {}",
+            spec.t_end, spec.t_start
+        )));
     }
 
     let mut channels: Vec<OutSignal> = model.outputs().to_vec();
     for p in &spec.probes {
-        channels.push(model.probe(p).ok_or_else(|| Error::Usage(format!("no signal '{p}' to probe (signals look like block.port)")))?);
+        channels.push(model.probe(p).ok_or_else(|| {
+            Error::Usage(format!(
+                "no signal '{p}' to probe (signals look like block.port)"
+            ))
+        })?);
     }
     let out_times: Vec<f64> = match &spec.output_times {
-        Some(ts) => ts.iter().copied().filter(|t| *t >= spec.t_start && *t <= spec.t_end).collect(),
+        Some(ts) => ts
+            .iter()
+            .copied()
+            .filter(|t| *t >= spec.t_start && *t <= spec.t_end)
+            .collect(),
         None => {
-            let k = ((spec.t_end - spec.t_start) / sim.output_dt).round().max(1.0) as usize;
-            (0..=k).map(|i| spec.t_start + (spec.t_end - spec.t_start) * i as f64 / k as f64).collect()
+            let k = ((spec.t_end - spec.t_start) / sim.output_dt)
+                .round()
+                .max(1.0) as usize;
+            (0..=k)
+                .map(|i| spec.t_start + (spec.t_end - spec.t_start) * i as f64 / k as f64)
+                .collect()
         }
     };
     let mut trace = Trace {
@@ -154,15 +202,29 @@ pub fn simulate(model: &mut Compiled, sim: &Simulation, inputs: &mut Inputs, spe
         quantities: channels.iter().map(|c| c.quantity).collect(),
         values: vec![Vec::with_capacity(out_times.len()); channels.len()],
     };
-    let mut breaks: Vec<f64> = spec.breakpoints.iter().copied().filter(|t| *t > spec.t_start && *t < spec.t_end).collect();
+    let mut breaks: Vec<f64> = spec
+        .breakpoints
+        .iter()
+        .copied()
+        .filter(|t| *t > spec.t_start && *t < spec.t_end)
+        .collect();
     breaks.sort_by(f64::total_cmp);
 
     let rates: Vec<f64> = model.sample_periods();
-    let mut next_hit: Vec<u64> = rates.iter().map(|p| (spec.t_start / p - 1e-9).ceil().max(0.0) as u64).collect();
+    let mut next_hit: Vec<u64> = rates
+        .iter()
+        .map(|p| (spec.t_start / p - 1e-9).ceil().max(0.0) as u64)
+        .collect();
     let mut hits = vec![false; rates.len()];
     let n_g = model.n_crossings();
     let (mut g0, mut g1, mut gm) = (vec![0.0; n_g], vec![0.0; n_g], vec![0.0; n_g]);
-    let (mut x_prev, mut f0, mut f1, mut xm, mut x1) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let (mut x_prev, mut f0, mut f1, mut xm, mut x1) = (
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+    );
     let every_step = model.has_every_step();
 
     let mut x = model.initial_state();
@@ -229,7 +291,9 @@ pub fn simulate(model: &mut Compiled, sim: &Simulation, inputs: &mut Inputs, spe
         let t_prev = t;
         x_prev.copy_from_slice(&x);
         t = if n > 0 {
-            stepper.step(&mut sys, t, &mut x, target).map_err(|e| name_state(e, sys.model))?
+            stepper
+                .step(&mut sys, t, &mut x, target)
+                .map_err(|e| name_state(e, sys.model))?
         } else {
             target
         };

@@ -20,7 +20,10 @@ impl Block for Constant {
 }
 fn constant(p: &Params) -> ParamResult<Built> {
     let q = crate::units::Quantity::from_name(&p.text("quantity", "signal")?).unwrap();
-    Ok(Built::new(BlockSpec::new().output("y", q), Constant(p.number("value", 0.0)?)))
+    Ok(Built::new(
+        BlockSpec::new().output("y", q),
+        Constant(p.number("value", 0.0)?),
+    ))
 }
 
 struct Gain(f64);
@@ -30,7 +33,10 @@ impl Block for Gain {
     }
 }
 fn gain(p: &Params) -> ParamResult<Built> {
-    Ok(Built::new(BlockSpec::new().input("u", Signal).output("y", Signal), Gain(p.number("k", 1.0)?)))
+    Ok(Built::new(
+        BlockSpec::new().input("u", Signal).output("y", Signal),
+        Gain(p.number("k", 1.0)?),
+    ))
 }
 
 struct Sub;
@@ -40,7 +46,13 @@ impl Block for Sub {
     }
 }
 fn sub(_: &Params) -> ParamResult<Built> {
-    Ok(Built::new(BlockSpec::new().input("a", Signal).input("b", Signal).output("y", Signal), Sub))
+    Ok(Built::new(
+        BlockSpec::new()
+            .input("a", Signal)
+            .input("b", Signal)
+            .output("y", Signal),
+        Sub,
+    ))
 }
 
 /// dx/dt = u, y = x.
@@ -54,7 +66,13 @@ impl Block for Integrator {
     }
 }
 fn integrator(_: &Params) -> ParamResult<Built> {
-    Ok(Built::new(BlockSpec::new().input_lagged("u", Signal).output("y", Signal).state("x", Signal), Integrator))
+    Ok(Built::new(
+        BlockSpec::new()
+            .input_lagged("u", Signal)
+            .output("y", Signal)
+            .state("x", Signal),
+        Integrator,
+    ))
 }
 
 /// Turbulent orifice q = cd A sqrt(2/rho) dp / (dp^2 + dp_tr^2)^(1/4).
@@ -66,7 +84,13 @@ impl Block for Orifice {
     }
 }
 fn orifice(p: &Params) -> ParamResult<Built> {
-    Ok(Built::new(BlockSpec::new().input("p1", Pressure).input("p2", Pressure).output("q", Flow), Orifice(p.positive("area", 1e-6)?)))
+    Ok(Built::new(
+        BlockSpec::new()
+            .input("p1", Pressure)
+            .input("p2", Pressure)
+            .output("q", Flow),
+        Orifice(p.positive("area", 1e-6)?),
+    ))
 }
 
 /// Massless node: p such that q_in - q_out = 0.
@@ -78,7 +102,14 @@ impl Block for Node {
     }
 }
 fn node(_: &Params) -> ParamResult<Built> {
-    Ok(Built::new(BlockSpec::new().input("q_in", Flow).input("q_out", Flow).output("p", Pressure).constraint(), Node))
+    Ok(Built::new(
+        BlockSpec::new()
+            .input("q_in", Flow)
+            .input("q_out", Flow)
+            .output("p", Pressure)
+            .constraint(),
+        Node,
+    ))
 }
 
 /// Mass under a constant force with an inelastic end stop at x_max.
@@ -96,7 +127,11 @@ impl Block for StopMass {
         dx[1] = if stuck { 0.0 } else { self.force };
     }
     fn zero_crossings(&self, io: &Io, g: &mut [f64]) {
-        g[0] = if io.d[0] > 0.5 { 1.0 } else { io.x[0] - self.x_max };
+        g[0] = if io.d[0] > 0.5 {
+            1.0
+        } else {
+            io.x[0] - self.x_max
+        };
     }
     fn on_zero_crossing(&mut self, _k: usize, _t: f64, _u: &[f64], x: &mut [f64], d: &mut [f64]) {
         x[0] = self.x_max;
@@ -105,8 +140,19 @@ impl Block for StopMass {
     }
 }
 fn stop_mass(p: &Params) -> ParamResult<Built> {
-    let b = StopMass { force: p.number("force", 1.0)?, x_max: p.number("x_max", 1.0)? };
-    Ok(Built::new(BlockSpec::new().output("x", Position).state("x", Position).state("v", Velocity).discrete_states(1).zero_crossings(1), b))
+    let b = StopMass {
+        force: p.number("force", 1.0)?,
+        x_max: p.number("x_max", 1.0)?,
+    };
+    Ok(Built::new(
+        BlockSpec::new()
+            .output("x", Position)
+            .state("x", Position)
+            .state("v", Velocity)
+            .discrete_states(1)
+            .zero_crossings(1),
+        b,
+    ))
 }
 
 /// Relay with hysteresis: on above `on`, off below `off`; y = mode.
@@ -120,7 +166,11 @@ impl Block for Relay {
         y[0] = io.d[0];
     }
     fn zero_crossings(&self, io: &Io, g: &mut [f64]) {
-        g[0] = if io.d[0] > 0.5 { io.u[0] - self.off } else { io.u[0] - self.on };
+        g[0] = if io.d[0] > 0.5 {
+            io.u[0] - self.off
+        } else {
+            io.u[0] - self.on
+        };
     }
     fn on_zero_crossing(&mut self, _k: usize, t: f64, _u: &[f64], _x: &mut [f64], d: &mut [f64]) {
         d[0] = 1.0 - d[0];
@@ -139,7 +189,12 @@ impl Block for DiscreteP {
     }
 }
 fn discrete_p(p: &Params) -> ParamResult<Built> {
-    let spec = BlockSpec::new().input("r", Signal).input("y", Signal).output("u", Signal).discrete_states(1).sampled(p.positive("period", 1e-3)?);
+    let spec = BlockSpec::new()
+        .input("r", Signal)
+        .input("y", Signal)
+        .output("u", Signal)
+        .discrete_states(1)
+        .sampled(p.positive("period", 1e-3)?);
     Ok(Built::new(spec, DiscreteP(p.number("kp", 1.0)?)))
 }
 
@@ -156,19 +211,42 @@ fn registry() -> Registry {
         ("discrete_p", discrete_p),
     ];
     for (name, build) in kinds {
-        r.add(BlockKind { name, category: "test", summary: "", build });
+        r.add(BlockKind {
+            name,
+            category: "test",
+            summary: "",
+            build,
+        });
     }
     r
 }
 
 fn model(text: &str) -> Result<Compiled, Error> {
     let d = parse_diagram(text, "test.ron")?;
-    compile(&d, &registry(), &Source { path: Some("test.ron".into()), text: text.into() }, &Scope::new())
+    compile(
+        &d,
+        &registry(),
+        &Source {
+            path: Some("test.ron".into()),
+            text: text.into(),
+        },
+        &Scope::new(),
+    )
 }
 
 fn run(m: &mut Compiled, solver: &str, dt: Option<f64>, t_end: f64) -> Trace {
-    let sim = Simulation { solver: solver.into(), dt, rtol: 1e-8, atol: 1e-8, ..Simulation::default() };
-    let spec = RunSpec { t_start: 0.0, t_end, ..RunSpec::default() };
+    let sim = Simulation {
+        solver: solver.into(),
+        dt,
+        rtol: 1e-8,
+        atol: 1e-8,
+        ..Simulation::default()
+    };
+    let spec = RunSpec {
+        t_start: 0.0,
+        t_end,
+        ..RunSpec::default()
+    };
     let mut inputs = Inputs::none(m);
     simulate(m, &sim, &mut inputs, &spec, &mut |_| true).unwrap()
 }
@@ -196,10 +274,16 @@ fn two_orifices_in_series_match_the_closed_form_middle_pressure() {
     let (a1, a2, p1, p2) = (1e-6f64, 2e-6f64, 1e7, 2e5);
     let pm = (a1 * a1 * p1 + a2 * a2 * p2) / (a1 * a1 + a2 * a2);
     let p = m.signal(m.outputs()[0].slot);
-    assert!((p - pm).abs() < 1.0, "middle pressure {p} vs closed form {pm}");
+    assert!(
+        (p - pm).abs() < 1.0,
+        "middle pressure {p} vs closed form {pm}"
+    );
     let q = m.signal(m.outputs()[1].slot);
     let q_exact = 0.67 * a1 * (2.0 * (p1 - pm) / 850.0).sqrt();
-    assert!((q - q_exact).abs() < 1e-6 * q_exact, "flow {q} vs {q_exact}");
+    assert!(
+        (q - q_exact).abs() < 1e-6 * q_exact,
+        "flow {q} vs {q_exact}"
+    );
 }
 
 #[test]
@@ -222,12 +306,29 @@ fn end_stop_is_hit_at_the_analytic_time() {
     let text = r#"(blocks: {"m": (kind: "stop_mass", params: {"force": 1.0, "x_max": 0.5})}, outports: [(name: "x", from: "m.x")])"#;
     for solver in ["stiff", "dopri5", "rk4"] {
         let mut m = model(text).unwrap();
-        let tr = run(&mut m, solver, if solver == "rk4" { Some(1e-3) } else { None }, 2.0);
+        let tr = run(
+            &mut m,
+            solver,
+            if solver == "rk4" { Some(1e-3) } else { None },
+            2.0,
+        );
         let x = tr.channel("x").unwrap();
-        let t_hit = tr.time.iter().zip(x).find(|(_, &x)| x >= 0.5 - 1e-9).map(|(t, _)| *t).unwrap();
+        let t_hit = tr
+            .time
+            .iter()
+            .zip(x)
+            .find(|(_, &x)| x >= 0.5 - 1e-9)
+            .map(|(t, _)| *t)
+            .unwrap();
         assert!((t_hit - 1.0).abs() <= 1.5e-3, "{solver}: hit at {t_hit}");
-        assert!(x.iter().all(|&v| v <= 0.5 + 1e-9), "{solver}: passed the stop");
-        assert!((x[x.len() - 1] - 0.5).abs() < 1e-9, "{solver}: stays at the stop");
+        assert!(
+            x.iter().all(|&v| v <= 0.5 + 1e-9),
+            "{solver}: passed the stop"
+        );
+        assert!(
+            (x[x.len() - 1] - 0.5).abs() < 1e-9,
+            "{solver}: stays at the stop"
+        );
     }
 }
 
@@ -243,9 +344,19 @@ fn discrete_controller_at_600_hz_in_a_continuous_loop_matches_the_exact_recursio
         outports: [(name: "x", from: "p.y")])"#;
     let mut m = model(text).unwrap();
     assert_eq!(m.sample_periods().len(), 1);
-    let sim = Simulation { solver: "stiff".into(), rtol: 1e-9, atol: 1e-9, ..Simulation::default() };
+    let sim = Simulation {
+        solver: "stiff".into(),
+        rtol: 1e-9,
+        atol: 1e-9,
+        ..Simulation::default()
+    };
     let times: Vec<f64> = (0..=60).map(|k| k as f64 / 600.0).collect();
-    let spec = RunSpec { t_start: 0.0, t_end: 0.1, output_times: Some(times.clone()), ..RunSpec::default() };
+    let spec = RunSpec {
+        t_start: 0.0,
+        t_end: 0.1,
+        output_times: Some(times.clone()),
+        ..RunSpec::default()
+    };
     let mut inputs = Inputs::none(&m);
     let tr = simulate(&mut m, &sim, &mut inputs, &spec, &mut |_| true).unwrap();
     let (t_s, kp) = (1.0 / 600.0, 50.0);
@@ -262,15 +373,27 @@ fn relay_with_hysteresis_switches_at_its_thresholds() {
     let log = switches.clone();
     let mut reg = registry();
     // the relay reads a ramp t (integrator of 1) and switches on at 0.3, off at 0.1 on the way down
-    static LOG: std::sync::OnceLock<std::sync::Arc<std::sync::Mutex<Vec<f64>>>> = std::sync::OnceLock::new();
+    static LOG: std::sync::OnceLock<std::sync::Arc<std::sync::Mutex<Vec<f64>>>> =
+        std::sync::OnceLock::new();
     LOG.set(log).ok();
     reg.add(BlockKind {
         name: "relay",
         category: "test",
         summary: "",
         build: |p| {
-            let r = Relay { on: p.number("on", 0.3)?, off: p.number("off", 0.1)?, switches: LOG.get().unwrap().clone() };
-            Ok(Built::new(BlockSpec::new().input("u", Signal).output("y", Signal).discrete_states(1).zero_crossings(1), r))
+            let r = Relay {
+                on: p.number("on", 0.3)?,
+                off: p.number("off", 0.1)?,
+                switches: LOG.get().unwrap().clone(),
+            };
+            Ok(Built::new(
+                BlockSpec::new()
+                    .input("u", Signal)
+                    .output("y", Signal)
+                    .discrete_states(1)
+                    .zero_crossings(1),
+                r,
+            ))
         },
     });
     let text = r#"(inports: [(name: "u", quantity: signal)], blocks: {"r": (kind: "relay")},
@@ -279,14 +402,28 @@ fn relay_with_hysteresis_switches_at_its_thresholds() {
     let mut m = compile(&d, &reg, &Source::default(), &Scope::new()).unwrap();
     // triangle input: up to 0.5 at t = 0.5, down to -0.5 at t = 1.5
     let series = crate::simulate::Series::new(vec![0.0, 0.5, 1.5], vec![0.0, 0.5, -0.5]);
-    let mut inputs = Inputs { series: vec![Some(series)] };
-    let sim = Simulation { solver: "dopri5".into(), ..Simulation::default() };
-    let spec = RunSpec { t_start: 0.0, t_end: 1.5, breakpoints: vec![0.5], ..RunSpec::default() };
+    let mut inputs = Inputs {
+        series: vec![Some(series)],
+    };
+    let sim = Simulation {
+        solver: "dopri5".into(),
+        ..Simulation::default()
+    };
+    let spec = RunSpec {
+        t_start: 0.0,
+        t_end: 1.5,
+        breakpoints: vec![0.5],
+        ..RunSpec::default()
+    };
     simulate(&mut m, &sim, &mut inputs, &spec, &mut |_| true).unwrap();
     let s = switches.lock().unwrap().clone();
     assert_eq!(s.len(), 2, "switched {s:?}");
     assert!((s[0] - 0.3).abs() < 1e-6, "on at u = 0.3: t = {}", s[0]);
-    assert!((s[1] - 0.9).abs() < 1e-6, "off at u = 0.1 going down: t = {}", s[1]);
+    assert!(
+        (s[1] - 0.9).abs() < 1e-6,
+        "off at u = 0.1 going down: t = {}",
+        s[1]
+    );
 }
 
 #[test]
@@ -297,7 +434,11 @@ fn integrator_of_a_constant_is_a_ramp_on_every_solver() {
         let mut m = model(text).unwrap();
         let tr = run(&mut m, solver, Some(1e-2), 1.0);
         let y = tr.channel("y").unwrap();
-        assert!((y[y.len() - 1] - 2.0).abs() < 1e-9, "{solver}: {}", y[y.len() - 1]);
+        assert!(
+            (y[y.len() - 1] - 2.0).abs() < 1e-9,
+            "{solver}: {}",
+            y[y.len() - 1]
+        );
     }
 }
 
@@ -311,21 +452,50 @@ fn compile_err(text: &str) -> String {
 #[test]
 fn structural_errors_name_the_block_and_port() {
     let e = compile_err(r#"(blocks: {"o": (kind: "orifce")})"#);
-    assert!(e.contains("unknown block type 'orifce'") && e.contains("did you mean 'orifice'"), "{e}");
+    assert!(
+        e.contains("unknown block type 'orifce'") && e.contains("did you mean 'orifice'"),
+        "{e}"
+    );
     let e = compile_err(r#"(blocks: {"o": (kind: "orifice", params: {"aera": 1e-6})})"#);
-    assert!(e.contains("unknown parameter 'aera'") && e.contains("did you mean 'area'"), "{e}");
+    assert!(
+        e.contains("unknown parameter 'aera'") && e.contains("did you mean 'area'"),
+        "{e}"
+    );
     let e = compile_err(r#"(blocks: {"o": (kind: "orifice", params: {"area": -1.0})})"#);
-    assert!(e.contains("block 'o' (orifice), parameter 'area': must be > 0"), "{e}");
-    let e = compile_err(r#"(blocks: {"o": (kind: "orifice"), "c": (kind: "constant", params: {"quantity": "pressure"})}, wires: [(from: "c.y", to: ["o.p1"])])"#);
-    assert!(e.contains("block 'o' (orifice): input 'p2'") && e.contains("not connected"), "{e}");
-    let e = compile_err(r#"(blocks: {"o": (kind: "orifice"), "g": (kind: "gain")}, wires: [(from: "o.q", to: ["g.u"])])"#);
-    assert!(e.contains("wire from 'o.q' (flow [m^3/s]) to 'g.u' (signal [1]): quantities differ"), "{e}");
-    let e = compile_err(r#"(blocks: {"o": (kind: "orifice"), "g": (kind: "gain")}, wires: [(from: "g.y", to: ["o.p3"])])"#);
-    assert!(e.contains("has no input 'p3'") && e.contains("inputs: p1, p2"), "{e}");
+    assert!(
+        e.contains("block 'o' (orifice), parameter 'area': must be > 0"),
+        "{e}"
+    );
+    let e = compile_err(
+        r#"(blocks: {"o": (kind: "orifice"), "c": (kind: "constant", params: {"quantity": "pressure"})}, wires: [(from: "c.y", to: ["o.p1"])])"#,
+    );
+    assert!(
+        e.contains("block 'o' (orifice): input 'p2'") && e.contains("not connected"),
+        "{e}"
+    );
+    let e = compile_err(
+        r#"(blocks: {"o": (kind: "orifice"), "g": (kind: "gain")}, wires: [(from: "o.q", to: ["g.u"])])"#,
+    );
+    assert!(
+        e.contains("wire from 'o.q' (flow [m^3/s]) to 'g.u' (signal [1]): quantities differ"),
+        "{e}"
+    );
+    let e = compile_err(
+        r#"(blocks: {"o": (kind: "orifice"), "g": (kind: "gain")}, wires: [(from: "g.y", to: ["o.p3"])])"#,
+    );
+    assert!(
+        e.contains("has no input 'p3'") && e.contains("inputs: p1, p2"),
+        "{e}"
+    );
     let e = compile_err(r#"(blocks: {"g": (kind: "gain"), "g": (kind: "gain")})"#);
     assert!(e.contains("duplicate name 'g'"), "{e}");
     let e = compile_err("(\n  blocks: {\n    \"g\": (kind: \"gain\", params: {\"k\": \"kk*2\"}),\n  },\n  parameters: {\"k\": (value: 1.0)},\n)");
-    assert!(e.starts_with("test.ron:3:") && e.contains("unknown parameter 'kk'") && e.contains("did you mean 'k'"), "{e}");
+    assert!(
+        e.starts_with("test.ron:3:")
+            && e.contains("unknown parameter 'kk'")
+            && e.contains("did you mean 'k'"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -352,12 +522,23 @@ fn subsystems_flatten_with_parameter_overrides() {
     let p = dir.path().join("self.ron");
     std::fs::write(&p, selfish).unwrap();
     let d = crate::load::load_diagram(&p).unwrap();
-    let e = compile(&d, &registry(), &Source::file(&p), &Scope::new()).err().unwrap().to_string();
-    assert!(e.contains("includes itself"), "{e}");
-    let missing = r#"(blocks: {"x": (kind: "subsystem", file: "nope.ron")})"#;
-    let e = compile(&parse_diagram(missing, "m.ron").unwrap(), &registry(), &Source { path: Some(dir.path().join("m.ron")), text: missing.into() }, &Scope::new())
+    let e = compile(&d, &registry(), &Source::file(&p), &Scope::new())
         .err()
         .unwrap()
         .to_string();
+    assert!(e.contains("includes itself"), "{e}");
+    let missing = r#"(blocks: {"x": (kind: "subsystem", file: "nope.ron")})"#;
+    let e = compile(
+        &parse_diagram(missing, "m.ron").unwrap(),
+        &registry(),
+        &Source {
+            path: Some(dir.path().join("m.ron")),
+            text: missing.into(),
+        },
+        &Scope::new(),
+    )
+    .err()
+    .unwrap()
+    .to_string();
     assert!(e.contains("nope.ron") && e.contains("not found"), "{e}");
 }

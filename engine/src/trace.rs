@@ -14,7 +14,10 @@ pub struct Trace {
 
 impl Trace {
     pub fn channel(&self, name: &str) -> Option<&[f64]> {
-        self.names.iter().position(|n| n == name).map(|i| self.values[i].as_slice())
+        self.names
+            .iter()
+            .position(|n| n == name)
+            .map(|i| self.values[i].as_slice())
     }
     pub fn len(&self) -> usize {
         self.time.len()

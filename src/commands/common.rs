@@ -25,7 +25,8 @@ pub fn overrides(sets: &[String]) -> Result<Scope> {
         let Some((k, v)) = s.split_once('=') else {
             return Err(Error::Usage(format!("--set {s}: expected NAME=VALUE")));
         };
-        let value = servoscope_engine::expr::eval(v, &Scope::new()).map_err(|e| Error::Usage(format!("--set {s}: {e}")))?;
+        let value = servoscope_engine::expr::eval(v, &Scope::new())
+            .map_err(|e| Error::Usage(format!("--set {s}: {e}")))?;
         scope.insert(k.trim().to_string(), value);
     }
     Ok(scope)
@@ -48,7 +49,11 @@ pub fn settings(model: &Model, a: &SimArgs) -> Simulation {
 
 /// Every experiment named by `--data` or `--suite`.
 pub fn experiments(a: &DataArgs) -> Result<Vec<Experiment>> {
-    let maps = a.map.iter().map(|m| m.parse::<ColumnMap>()).collect::<Result<Vec<_>>>()?;
+    let maps = a
+        .map
+        .iter()
+        .map(|m| m.parse::<ColumnMap>())
+        .collect::<Result<Vec<_>>>()?;
     let mut out = Vec::new();
     if let Some(s) = &a.suite {
         out.extend(load_suite(s)?);
@@ -65,7 +70,10 @@ pub fn progress_bar(label: &str) -> Option<indicatif::ProgressBar> {
         return None;
     }
     let pb = indicatif::ProgressBar::new(1000);
-    pb.set_style(indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {percent}% {eta}").unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()));
+    pb.set_style(
+        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {percent}% {eta}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
     pb.set_message(label.to_string());
     Some(pb)
 }

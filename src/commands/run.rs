@@ -11,7 +11,9 @@ pub fn run(a: &RunArgs) -> Result<()> {
     let mut sets = overrides(&a.sim.set)?;
     let exps = experiments(&a.data)?;
     if exps.len() > 1 {
-        return Err(Error::Usage("run takes one data file; use compare for several".into()));
+        return Err(Error::Usage(
+            "run takes one data file; use compare for several".into(),
+        ));
     }
     if let Some(e) = exps.first() {
         for (k, v) in &e.overrides {
@@ -31,7 +33,12 @@ pub fn run(a: &RunArgs) -> Result<()> {
         Some(e) => run_compiled(&mut compiled, &e.table, &sim, &a.probe, &mut progress)?,
         None => {
             let t_end = a.t_end.unwrap_or(sim.t_end);
-            let spec = RunSpec { t_start: 0.0, t_end, probes: a.probe.clone(), ..RunSpec::default() };
+            let spec = RunSpec {
+                t_start: 0.0,
+                t_end,
+                probes: a.probe.clone(),
+                ..RunSpec::default()
+            };
             let mut inputs = Inputs::none(&compiled);
             simulate(&mut compiled, &sim, &mut inputs, &spec, &mut progress)?
         }
