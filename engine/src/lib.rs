@@ -5,6 +5,7 @@
 //! [`trace::Trace`]; the analysis functions compare traces with measurements.
 //! The engine knows no block: the `blocks` crate fills a [`registry::Registry`].
 
+pub mod analysis;
 pub mod block;
 pub mod compile;
 pub mod compiled;

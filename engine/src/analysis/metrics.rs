@@ -1,0 +1,200 @@
+//! Model against measurement: per experiment and channel the NRMSE (RMS error over the
+//! measured channel's range), max error, correlation, the channel's noise level estimated
+//! from the data, and the noise-weighted chi-square that fits are judged by.
+
+use crate::diagram::Simulation;
+use crate::error::Result;
+use crate::experiment::{run_experiment, Experiment, Model};
+use crate::expr::Scope;
+use crate::registry::Registry;
+use crate::trace::Trace;
+use crate::units::Quantity;
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// How one simulated channel matches its measurement.
+#[derive(Clone, Debug, Serialize)]
+pub struct ChannelFit {
+    pub channel: String,
+    pub quantity: Quantity,
+    /// RMS error / (max - min) of the measured channel.
+    pub nrmse: f64,
+    pub rms: f64,
+    pub max_error: f64,
+    pub correlation: f64,
+    /// Noise standard deviation estimated from the measured channel itself.
+    pub noise: f64,
+    /// Sum of squared residuals over noise variance.
+    pub chi2: f64,
+    pub n: usize,
+}
+
+/// One experiment: the channel figures and the series behind them.
+#[derive(Clone, Debug, Serialize)]
+pub struct ExperimentFit {
+    pub name: String,
+    pub channels: Vec<ChannelFit>,
+    #[serde(skip)]
+    pub time: Vec<f64>,
+    #[serde(skip)]
+    pub measured: Vec<Vec<f64>>,
+    #[serde(skip)]
+    pub simulated: Vec<Vec<f64>>,
+}
+
+impl ExperimentFit {
+    /// Mean NRMSE over the channels.
+    pub fn error(&self) -> f64 {
+        mean(self.channels.iter().map(|c| c.nrmse))
+    }
+    /// Residual (simulated - measured) of channel `c`.
+    pub fn residual(&self, c: usize) -> Vec<f64> {
+        self.simulated[c].iter().zip(&self.measured[c]).map(|(s, m)| s - m).collect()
+    }
+}
+
+/// All experiments of a comparison.
+#[derive(Clone, Debug, Serialize)]
+pub struct Comparison {
+    pub experiments: Vec<ExperimentFit>,
+    /// Mean NRMSE over experiments and channels.
+    pub error: f64,
+    pub chi2: f64,
+    pub n: usize,
+}
+
+fn mean(v: impl Iterator<Item = f64>) -> f64 {
+    let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
+    if n == 0 {
+        f64::NAN
+    } else {
+        s / n as f64
+    }
+}
+
+/// Robust noise level of a sampled signal: the median absolute second difference
+/// (white noise gives var(d2) = 6 sigma^2), floored by the data's resolution.
+pub fn noise_level(y: &[f64]) -> f64 {
+    if y.len() < 5 {
+        return 0.0;
+    }
+    let mut d2: Vec<f64> = y.windows(3).map(|w| (w[2] - 2.0 * w[1] + w[0]).abs()).collect();
+    let mid = d2.len() / 2;
+    d2.select_nth_unstable_by(mid, f64::total_cmp);
+    let sigma = 1.4826 * d2[mid] / 6f64.sqrt();
+    // Quantised data (encoders, ADCs) has a resolution: the smallest non-zero step.
+    let step = y.windows(2).map(|w| (w[1] - w[0]).abs()).filter(|d| *d > 0.0).fold(f64::INFINITY, f64::min);
+    let range = y.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - y.iter().cloned().fold(f64::INFINITY, f64::min);
+    let resolution = if step.is_finite() { step / 12f64.sqrt() } else { 0.0 };
+    sigma.max(resolution).max(1e-9 * range.abs()).max(f64::MIN_POSITIVE)
+}
+
+fn channel_fit(name: &str, quantity: Quantity, sim: &[f64], meas: &[f64], noise: f64) -> ChannelFit {
+    let n = sim.len().min(meas.len());
+    let (mut se, mut max_e) = (0.0, 0.0f64);
+    for k in 0..n {
+        let e = sim[k] - meas[k];
+        se += e * e;
+        max_e = max_e.max(e.abs());
+    }
+    let rms = (se / n.max(1) as f64).sqrt();
+    let (lo, hi) = meas[..n].iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+    let range = hi - lo;
+    let ms = mean(meas[..n].iter().copied());
+    let ss = mean(sim[..n].iter().copied());
+    let (mut cov, mut vm, mut vs) = (0.0, 0.0, 0.0);
+    for k in 0..n {
+        let (a, b) = (meas[k] - ms, sim[k] - ss);
+        cov += a * b;
+        vm += a * a;
+        vs += b * b;
+    }
+    let correlation = if vm > 0.0 && vs > 0.0 { cov / (vm * vs).sqrt() } else { 0.0 };
+    ChannelFit {
+        channel: name.into(),
+        quantity,
+        nrmse: if range > 0.0 { rms / range } else { rms },
+        rms,
+        max_error: max_e,
+        correlation,
+        noise,
+        chi2: se / (noise * noise),
+        n,
+    }
+}
+
+/// Compares a simulated trace with the experiment's measured columns (the outports that
+/// have one). `noise` optionally fixes the noise level per channel name.
+pub fn compare_trace(exp: &Experiment, trace: &Trace, noise: Option<&dyn Fn(&str) -> Option<f64>>) -> ExperimentFit {
+    let mut fit = ExperimentFit { name: exp.name.clone(), channels: Vec::new(), time: trace.time.clone(), measured: Vec::new(), simulated: Vec::new() };
+    for (c, name) in trace.names.iter().enumerate() {
+        let Some(meas) = exp.table.column(name) else { continue };
+        let sigma = noise.and_then(|f| f(name)).unwrap_or_else(|| noise_level(meas));
+        fit.channels.push(channel_fit(name, trace.quantities[c], &trace.values[c], meas, sigma));
+        fit.measured.push(meas.to_vec());
+        fit.simulated.push(trace.values[c].clone());
+    }
+    fit
+}
+
+/// Simulates every experiment (in parallel) and compares.
+pub fn compare(model: &Model, registry: &Registry, overrides: &Scope, exps: &[Experiment], sim: &Simulation) -> Result<Comparison> {
+    let fits: Vec<ExperimentFit> = exps
+        .par_iter()
+        .map(|e| run_experiment(model, registry, overrides, e, sim).map(|tr| compare_trace(e, &tr, None)))
+        .collect::<Result<_>>()?;
+    Ok(summarise(fits))
+}
+
+/// Totals over experiments.
+pub fn summarise(experiments: Vec<ExperimentFit>) -> Comparison {
+    let error = mean(experiments.iter().flat_map(|e| e.channels.iter().map(|c| c.nrmse)));
+    let chi2 = experiments.iter().flat_map(|e| e.channels.iter().map(|c| c.chi2)).sum();
+    let n = experiments.iter().flat_map(|e| e.channels.iter().map(|c| c.n)).sum();
+    Comparison { experiments, error, chi2, n }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn noise_level_recovers_white_noise_on_a_smooth_signal() {
+        // deterministic pseudo-random normal noise (Box-Muller on an LCG)
+        let mut s: u64 = 42;
+        let mut uni = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        };
+        let sigma = 1e4;
+        let y: Vec<f64> = (0..20000)
+            .map(|k| {
+                let t = k as f64 * 1e-3;
+                let g = (-2.0 * uni().ln()).sqrt() * (2.0 * std::f64::consts::PI * uni()).cos();
+                3e6 + 1e6 * (2.0 * std::f64::consts::PI * 0.5 * t).sin() + sigma * g
+            })
+            .collect();
+        let est = noise_level(&y);
+        assert!((est / sigma - 1.0).abs() < 0.05, "estimated {est}");
+    }
+
+    #[test]
+    fn quantised_signal_gets_its_resolution_as_noise_floor() {
+        let q = 2.5e-5;
+        let y: Vec<f64> = (0..1000).map(|k| ((k as f64 * 1e-6) / q).round() * q).collect();
+        let est = noise_level(&y);
+        assert!((est - q / 12f64.sqrt()).abs() < 1e-12, "{est}");
+    }
+
+    #[test]
+    fn channel_figures_match_hand_computation() {
+        let meas = [0.0, 1.0, 2.0, 3.0];
+        let sim = [0.5, 1.0, 2.0, 3.5];
+        let f = channel_fit("x", Quantity::Position, &sim, &meas, 0.5);
+        assert!((f.rms - (0.5f64 / 4.0).sqrt()).abs() < 1e-12);
+        assert!((f.nrmse - f.rms / 3.0).abs() < 1e-12);
+        assert_eq!(f.max_error, 0.5);
+        assert!((f.chi2 - 2.0).abs() < 1e-12);
+        assert!(f.correlation > 0.98);
+    }
+}

@@ -1,0 +1,6 @@
+//! Analysis: pure functions from (model, experiments) to numbers and series. They hold
+//! no state and print nothing; the CLI and the editor present their results.
+
+pub mod metrics;
+
+pub use metrics::{compare, compare_trace, noise_level, ChannelFit, Comparison, ExperimentFit};
