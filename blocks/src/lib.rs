@@ -5,10 +5,16 @@
 
 use servoscope_engine::Registry;
 
+pub mod hydraulic;
+pub mod mechanical;
+
 #[cfg(test)]
 pub(crate) mod testkit;
 
 /// The registry of every block kind in the library.
 pub fn registry() -> Registry {
-    Registry::new()
+    let mut r = Registry::new();
+    hydraulic::register(&mut r);
+    mechanical::register(&mut r);
+    r
 }

@@ -1,0 +1,296 @@
+//! Sharp-edged orifice: the one flow law shared by every metering edge of the library.
+
+use servoscope_engine::{
+    Block, BlockKind, BlockSpec, Built, Io, ParamError, ParamResult, Params, Quantity,
+};
+
+/// Regularised turbulent orifice law with flow coefficient `k = Cd A sqrt(2/rho)`:
+///
+/// `q = k dp / (dp^2 + dp_tr^2)^(1/4)`  (ddv_actuator.md, exactly this form)
+///
+/// For `|dp| >> dp_tr` this is Bernoulli, `q = k sign(dp) sqrt(|dp|)`; near `dp = 0` it
+/// is linear with slope `k / sqrt(dp_tr)`, so it is smooth for a stiff solver.
+#[inline]
+pub fn turbulent_flow(k: f64, dp: f64, dp_tr: f64) -> f64 {
+    k * dp / (dp * dp + dp_tr * dp_tr).sqrt().sqrt()
+}
+
+/// Solves the Reynolds-dependent orifice law (effects.md `laminar_orifice`, Di Rito
+/// eqs. 4-10) for the flow magnitude:
+///
+/// `Q = tanh(sqrt(Re/Re_t)) Q_T`,  `Re = c_re |Q|`
+///
+/// where `Q_T` is the turbulent flow (same Cd, area and dp) and `c_re` the Reynolds
+/// number per unit flow. Substituting `r = sqrt(|Q|)` gives
+/// `phi(r) = r^2 - |Q_T| tanh(b r) = 0` with `b = sqrt(c_re/Re_t)`: `phi` is convex on
+/// `r > 0`, negative just above 0 and non-negative at `r0 = min(sqrt|Q_T|, b |Q_T|)`, so
+/// Newton started at `r0` decreases monotonically onto the unique positive root. A
+/// bisection fallback on the bracket `[0, r0]` guards against round-off; it always
+/// converges and never allocates. Returns the signed flow.
+pub fn reynolds_flow(q_turb: f64, c_re: f64, re_t: f64) -> f64 {
+    let qt = q_turb.abs();
+    if qt == 0.0 || !qt.is_finite() {
+        return if qt.is_finite() { 0.0 } else { q_turb };
+    }
+    let b = (c_re / re_t).sqrt();
+    let mut hi = qt.sqrt().min(b * qt);
+    let mut lo = 0.0_f64;
+    let mut r = hi;
+    for _ in 0..100 {
+        let th = (b * r).tanh();
+        let phi = r * r - qt * th;
+        if phi > 0.0 {
+            hi = r;
+        } else {
+            lo = r;
+        }
+        let dphi = 2.0 * r - qt * b * (1.0 - th * th);
+        let mut next = if dphi > 0.0 { r - phi / dphi } else { f64::NAN };
+        if !(next > lo && next < hi) {
+            next = 0.5 * (lo + hi);
+        }
+        let done = (next - r).abs() <= 1e-15 * r.max(1e-300);
+        r = next;
+        if done || hi - lo <= 1e-15 * hi {
+            break;
+        }
+    }
+    (r * r).copysign(q_turb)
+}
+
+/// How the discharge coefficient behaves.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Law {
+    /// Constant Cd, regularised turbulent law.
+    Turbulent,
+    /// `q = k_lam dp` (area and Cd ignored).
+    Laminar { k_lam: f64 },
+    /// `Cd(Re) = Cd tanh(sqrt(Re/Re_t))`, `Re = re_per_flow |q|`, solved implicitly.
+    Reynolds { re_t: f64, re_per_flow: f64 },
+}
+
+/// A metering edge: discharge coefficient, density, regularisation and law. Every
+/// block with an orifice calls [`OrificeLaw::flow`], so they all share this code.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OrificeLaw {
+    pub cd: f64,
+    pub rho: f64,
+    pub dp_tr: f64,
+    pub law: Law,
+    /// `sqrt(2/rho)`, cached.
+    sqrt_2_rho: f64,
+}
+
+impl OrificeLaw {
+    pub fn new(cd: f64, rho: f64, dp_tr: f64, law: Law) -> Self {
+        OrificeLaw {
+            cd,
+            rho,
+            dp_tr,
+            law,
+            sqrt_2_rho: (2.0 / rho).sqrt(),
+        }
+    }
+
+    /// Turbulent flow coefficient `Cd A sqrt(2/rho)` of an opening of area `area`.
+    #[inline]
+    pub fn k(&self, area: f64) -> f64 {
+        self.cd * area * self.sqrt_2_rho
+    }
+
+    /// Flow through an opening of `area` (m^2) for the pressure drop `dp` (Pa), positive
+    /// from the high to the low side of `dp`.
+    #[inline]
+    pub fn flow(&self, area: f64, dp: f64) -> f64 {
+        match self.law {
+            Law::Turbulent => turbulent_flow(self.k(area), dp, self.dp_tr),
+            Law::Laminar { k_lam } => k_lam * dp,
+            Law::Reynolds { re_t, re_per_flow } => {
+                if area <= 0.0 {
+                    return 0.0;
+                }
+                reynolds_flow(
+                    turbulent_flow(self.k(area), dp, self.dp_tr),
+                    re_per_flow,
+                    re_t,
+                )
+            }
+        }
+    }
+}
+
+/// Reads the common `cd`, `rho`, `dp_tr` parameters of a metering edge.
+pub(crate) fn edge_params(p: &Params) -> ParamResult<(f64, f64, f64)> {
+    let cd = p.positive("cd", 0.67)?;
+    let rho = p.positive("rho", 850.0)?;
+    let dp_tr = p.positive("dp_tr", 1e3)?;
+    Ok((cd, rho, dp_tr))
+}
+
+/// Fixed sharp-edged orifice between two pressures.
+///
+/// Ports: inputs `p1`, `p2` [Pa] (direct); output `q` [m^3/s], positive from 1 to 2.
+///
+/// Equations (dp = p1 - p2):
+/// - `law = "turbulent"`: `q = Cd A sqrt(2/rho) dp / (dp^2 + dp_tr^2)^(1/4)`
+///   (ddv_actuator.md orifice law; Hussain thesis seed 000, sharp-edge orifice).
+/// - `law = "laminar"`: `q = k_lam dp` (default `k_lam` = the small-dp slope of the
+///   turbulent law, `Cd A sqrt(2/rho) / sqrt(dp_tr)`).
+/// - `law = "reynolds"`: `Cd(Re) = Cd tanh(sqrt(Re/re_t))`, `Re = rho |q| d_h / (mu A)`,
+///   `d_h` default `sqrt(4A/pi)` (effects.md `laminar_orifice`, Di Rito seed 003); the
+///   implicit equation is solved by [`reynolds_flow`].
+///
+/// Parameters: `cd` 0.67, `area` 1e-6 m^2 (> 0), `rho` 850 kg/m^3, `dp_tr` 1e3 Pa,
+/// `law` "turbulent", `k_lam` m^3/(s Pa), `re_t` 1000, `mu` 0.0128 Pa s, `d_h` m.
+pub struct Orifice {
+    law: OrificeLaw,
+    area: f64,
+}
+
+impl Block for Orifice {
+    fn outputs(&self, io: &Io, y: &mut [f64]) {
+        y[0] = self.law.flow(self.area, io.u[0] - io.u[1]);
+    }
+}
+
+fn build(p: &Params) -> ParamResult<Built> {
+    let (cd, rho, dp_tr) = edge_params(p)?;
+    let area = p.positive("area", 1e-6)?;
+    let law = p.choice("law", "turbulent", &["turbulent", "laminar", "reynolds"])?;
+    let k_lam = p.non_negative("k_lam", cd * area * (2.0 / rho).sqrt() / dp_tr.sqrt())?;
+    let re_t = p.positive("re_t", 1000.0)?;
+    let mu = p.positive("mu", 0.0128)?;
+    let d_h = p.positive("d_h", (4.0 * area / std::f64::consts::PI).sqrt())?;
+    let law = match law.as_str() {
+        "turbulent" => Law::Turbulent,
+        "laminar" => Law::Laminar { k_lam },
+        "reynolds" => Law::Reynolds {
+            re_t,
+            re_per_flow: rho * d_h / (mu * area),
+        },
+        _ => return Err(ParamError::new("law", "unknown law")),
+    };
+    let spec = BlockSpec::new()
+        .input("p1", Quantity::Pressure)
+        .input("p2", Quantity::Pressure)
+        .output("q", Quantity::Flow);
+    Ok(Built::new(
+        spec,
+        Orifice {
+            law: OrificeLaw::new(cd, rho, dp_tr, law),
+            area,
+        },
+    ))
+}
+
+pub const ORIFICE: BlockKind = BlockKind {
+    name: "orifice",
+    category: "hydraulic",
+    summary: "Sharp-edged orifice q(p1 - p2): turbulent, laminar or Reynolds-dependent Cd",
+    build,
+};
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testkit::{build as tk_build, Harness};
+    use servoscope_engine::ParamValue;
+
+    fn q(params: &[(&str, ParamValue)], p1: f64, p2: f64) -> f64 {
+        let h = Harness::new(tk_build(&ORIFICE, params).unwrap());
+        h.outputs(&[p1, p2])[0]
+    }
+
+    #[test]
+    fn defaults_build() {
+        let b = tk_build(&ORIFICE, &[]).unwrap();
+        assert_eq!(b.spec.inputs.len(), 2);
+        assert!(b.spec.inputs.iter().all(|p| p.direct));
+    }
+
+    #[test]
+    fn turbulent_matches_bernoulli_for_large_dp() {
+        for dp in [1e5, 1e6, 5e6] {
+            let got = q(&[], dp, 0.0);
+            let want = 0.67 * 1e-6 * (2.0 * dp / 850.0).sqrt();
+            assert!((got - want).abs() < 1e-4 * want, "dp {dp}: {got} vs {want}");
+            // Antisymmetric.
+            assert!((q(&[], 0.0, dp) + got).abs() < 1e-18);
+        }
+        // Regularised: finite slope through zero.
+        let s = q(&[], 1.0, 0.0) / 1.0;
+        let want = 0.67 * 1e-6 * (2.0_f64 / 850.0).sqrt() / 1e3_f64.sqrt();
+        assert!((s - want).abs() < 1e-3 * want);
+    }
+
+    #[test]
+    fn laminar_is_linear() {
+        let p = [
+            ("law", ParamValue::Text("laminar".into())),
+            ("k_lam", 2e-11.into()),
+        ];
+        assert!((q(&p, 3e5, 1e5) - 2e-11 * 2e5).abs() < 1e-20);
+    }
+
+    #[test]
+    fn reynolds_turbulent_limit() {
+        // Tiny re_t: Re/re_t huge, tanh -> 1, back to the turbulent law.
+        let p = [
+            ("law", ParamValue::Text("reynolds".into())),
+            ("re_t", 1e-3.into()),
+        ];
+        for dp in [1e5, 1e6] {
+            let got = q(&p, dp, 0.0);
+            let want = q(&[], dp, 0.0);
+            assert!((got - want).abs() < 1e-6 * want, "{got} vs {want}");
+        }
+    }
+
+    #[test]
+    fn reynolds_laminar_limit_is_proportional_to_dp() {
+        // Huge re_t: Re/re_t small, q = Q_T^2 c_re / re_t, proportional to dp (dp >> dp_tr).
+        let p = [
+            ("law", ParamValue::Text("reynolds".into())),
+            ("re_t", 1e6.into()),
+        ];
+        let q1 = q(&p, 1e5, 0.0);
+        let q2 = q(&p, 2e5, 0.0);
+        let q4 = q(&p, 4e5, 0.0);
+        assert!((q2 / q1 - 2.0).abs() < 0.01, "ratio {}", q2 / q1);
+        assert!((q4 / q1 - 4.0).abs() < 0.03, "ratio {}", q4 / q1);
+        // Well below turbulent, and the analytic small-Re value.
+        let qt = q(&[], 1e5, 0.0);
+        let d_h = (4.0e-6 / std::f64::consts::PI).sqrt();
+        let c_re = 850.0 * d_h / (0.0128 * 1e-6);
+        let want = qt * qt * c_re / 1e6;
+        assert!(q1 < 0.1 * qt);
+        assert!((q1 - want).abs() < 0.01 * want, "{q1} vs {want}");
+        // Sign follows dp.
+        assert!((q(&p, 0.0, 1e5) + q1).abs() < 1e-20);
+    }
+
+    #[test]
+    fn reynolds_solution_satisfies_the_implicit_equation() {
+        let c_re = 7.5e7;
+        for &(qt, re_t) in &[
+            (1e-4, 1000.0),
+            (1e-7, 1000.0),
+            (3e-5, 10.0),
+            (1e-12, 5000.0),
+            (-2e-5, 300.0),
+        ] {
+            let qs: f64 = reynolds_flow(qt, c_re, re_t);
+            let re = c_re * qs.abs();
+            let rhs = (re / re_t).sqrt().tanh() * qt;
+            assert!((qs - rhs).abs() <= 1e-10 * qt.abs(), "{qs} vs {rhs}");
+            assert!(qs.abs() <= qt.abs() && qs * qt >= 0.0);
+        }
+        assert_eq!(reynolds_flow(0.0, c_re, 1000.0), 0.0);
+    }
+
+    #[test]
+    fn rejects_bad_area() {
+        assert!(tk_build(&ORIFICE, &[("area", 0.0.into())]).is_err());
+        assert!(tk_build(&ORIFICE, &[("law", ParamValue::Text("turbulant".into()))]).is_err());
+    }
+}

@@ -1,0 +1,98 @@
+//! Fixed hydraulic capacitance.
+
+use super::beta_eff;
+use servoscope_engine::{Block, BlockKind, BlockSpec, Built, Io, ParamResult, Params, Quantity};
+
+/// Hydraulic capacitance (fixed volume, massless node with compressibility; Hussain
+/// thesis seed 000 "hydraulic capacitance"; effects.md `air_entrainment` for `eps`):
+///
+/// `dp/dt = beta_eff(p) / V * (q1 + ... + qN)`
+///
+/// Ports: inputs `q1`..`qN` [m^3/s] (flows into the node, lagged; N = `inputs`); output
+/// `p` [Pa]. State `p`.
+/// Parameters: `inputs` 2 (>= 1), `volume` 1e-4 m^3 (> 0), `beta` 1.2e9 Pa, `p0` 0 Pa,
+/// `eps` 0 (air fraction, 0..1).
+pub struct Volume {
+    v: f64,
+    beta: f64,
+    p0: f64,
+    eps: f64,
+}
+
+impl Block for Volume {
+    fn init(&self, x: &mut [f64], _d: &mut [f64]) {
+        x[0] = self.p0;
+    }
+    fn outputs(&self, io: &Io, y: &mut [f64]) {
+        y[0] = io.x[0];
+    }
+    fn derivatives(&self, io: &Io, dx: &mut [f64]) {
+        let q: f64 = io.u.iter().sum();
+        dx[0] = beta_eff(self.beta, self.eps, io.x[0]) / self.v * q;
+    }
+}
+
+const INPUT_NAMES: [&str; 8] = ["q1", "q2", "q3", "q4", "q5", "q6", "q7", "q8"];
+
+fn build(p: &Params) -> ParamResult<Built> {
+    let n = p.count("inputs", 2, 1)?;
+    let v = p.positive("volume", 1e-4)?;
+    let beta = p.positive("beta", 1.2e9)?;
+    let p0 = p.number("p0", 0.0)?;
+    let eps = p.number_in("eps", 0.0, 0.0, 1.0)?;
+    let mut spec = BlockSpec::new();
+    for k in 0..n {
+        spec = match INPUT_NAMES.get(k) {
+            Some(name) => spec.input_lagged(*name, Quantity::Flow),
+            None => spec.input_lagged(format!("q{}", k + 1), Quantity::Flow),
+        };
+    }
+    let spec = spec
+        .output("p", Quantity::Pressure)
+        .state("p", Quantity::Pressure);
+    Ok(Built::new(spec, Volume { v, beta, p0, eps }))
+}
+
+pub const VOLUME: BlockKind = BlockKind {
+    name: "volume",
+    category: "hydraulic",
+    summary: "Hydraulic capacitance: dp/dt = beta/V * sum of inflows",
+    build,
+};
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testkit::{build as tk_build, Harness};
+
+    #[test]
+    fn pressure_rise_for_constant_inflow() {
+        let b = tk_build(&VOLUME, &[("inputs", 3.0.into()), ("p0", 1e5.into())]).unwrap();
+        assert_eq!(b.spec.inputs.len(), 3);
+        assert_eq!(b.spec.inputs[2].name, "q3");
+        assert!(b.spec.inputs.iter().all(|p| !p.direct));
+        let mut h = Harness::new(b);
+        assert_eq!(h.outputs(&[0.0; 3])[0], 1e5);
+        h.run(0.01, 1e-4, &|_| vec![2e-6, -0.5e-6, 0.5e-6]);
+        let p = h.outputs(&[0.0; 3])[0];
+        let want = 1e5 + 1.2e9 * 2e-6 / 1e-4 * 0.01;
+        assert!((p - want).abs() < 1e-6 * want, "{p} vs {want}");
+    }
+
+    #[test]
+    fn air_softens_low_pressure() {
+        let mut stiff = Harness::new(tk_build(&VOLUME, &[("inputs", 1.0.into())]).unwrap());
+        let mut soft = Harness::new(
+            tk_build(&VOLUME, &[("inputs", 1.0.into()), ("eps", 0.02.into())]).unwrap(),
+        );
+        stiff.run(1e-3, 1e-5, &|_| vec![1e-6]);
+        soft.run(1e-3, 1e-5, &|_| vec![1e-6]);
+        assert!(soft.outputs(&[0.0])[0] < 0.5 * stiff.outputs(&[0.0])[0]);
+    }
+
+    #[test]
+    fn validation() {
+        assert!(tk_build(&VOLUME, &[("volume", (-1e-4).into())]).is_err());
+        assert!(tk_build(&VOLUME, &[("inputs", 0.0.into())]).is_err());
+    }
+}
