@@ -440,6 +440,23 @@ mod tests {
     }
 
     #[test]
+    fn compliant_rod_held_at_stop_while_load_rings() {
+        let p = [
+            ("k_a", 1e6.into()),
+            ("b", 0.0.into()),
+            ("x_max", 1e-3.into()),
+        ];
+        let mut h = Harness::new(tk_build(&MASS, &p).unwrap());
+        let out = h.run(0.2, 1e-5, &|_| vec![500.0, 0.0]);
+        let (_, y) = out.last().unwrap();
+        assert_eq!(y[0], 1e-3);
+        assert_eq!(y[1], 0.0);
+        assert_eq!(h.d[0], 1.0);
+        // With no load force the load rings down (damped by c_a) to the relaxed spring.
+        assert!((h.x[2] - 1e-3).abs() < 1e-4, "load at {}", h.x[2]);
+    }
+
+    #[test]
     fn validation() {
         assert!(tk_build(&MASS, &[("m", 0.0.into())]).is_err());
         assert!(tk_build(&MASS, &[("b", (-1.0).into())]).is_err());
