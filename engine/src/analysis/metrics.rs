@@ -195,6 +195,6 @@ mod tests {
         assert!((f.nrmse - f.rms / 3.0).abs() < 1e-12);
         assert_eq!(f.max_error, 0.5);
         assert!((f.chi2 - 2.0).abs() < 1e-12);
-        assert!(f.correlation > 0.98);
+        assert!((f.correlation - 5.0 / 26.25f64.sqrt()).abs() < 1e-12);
     }
 }
