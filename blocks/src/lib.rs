@@ -5,10 +5,22 @@
 
 use servoscope_engine::Registry;
 
+pub mod control;
+pub mod electrical;
+pub mod sensors;
+pub mod signal;
+pub mod sources;
+
 #[cfg(test)]
 pub(crate) mod testkit;
 
 /// The registry of every block kind in the library.
 pub fn registry() -> Registry {
-    Registry::new()
+    let mut r = Registry::new();
+    sources::register(&mut r);
+    signal::register(&mut r);
+    control::register(&mut r);
+    electrical::register(&mut r);
+    sensors::register(&mut r);
+    r
 }

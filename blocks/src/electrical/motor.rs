@@ -1,0 +1,177 @@
+//! Motors.
+
+use servoscope_engine::{Block, BlockSpec, Built, Io, ParamResult, Params, Quantity};
+
+/// Permanent-magnet brushed DC motor (seed 004, stock Simscape DC motor; also the
+/// equivalent-DC model of a BLDC, Hussain §2.10):
+///
+/// ```text
+/// L di/dt = v - R i - ke omega
+/// J domega/dt = kt i - b omega - t_load
+/// torque = kt i   (electromagnetic torque)
+/// ```
+///
+/// No-load steady speed `omega = kt v / (kt ke + R b)`.
+/// Inputs `v` [voltage], `t_load` [torque] (both lagged); outputs `omega`
+/// [angular_speed], `i` [current], `torque` [torque]; states `i`, `omega`.
+/// Params: `r` = 0.32 Ohm, `l` = 2e-3 H, `ke` = 0.0859 V s/rad, `kt` = 0.0859 N m/A,
+/// `j` = 1e-4 kg m^2, `b` = 1e-5 N m s/rad (all > 0 except b >= 0), `omega0` = 0.
+pub struct DcMotor {
+    r: f64,
+    l: f64,
+    ke: f64,
+    kt: f64,
+    j: f64,
+    b: f64,
+    omega0: f64,
+}
+
+impl Block for DcMotor {
+    fn init(&self, x: &mut [f64], _d: &mut [f64]) {
+        x[1] = self.omega0;
+    }
+    fn outputs(&self, io: &Io, y: &mut [f64]) {
+        y[0] = io.x[1];
+        y[1] = io.x[0];
+        y[2] = self.kt * io.x[0];
+    }
+    fn derivatives(&self, io: &Io, dx: &mut [f64]) {
+        let (i, w) = (io.x[0], io.x[1]);
+        dx[0] = (io.u[0] - self.r * i - self.ke * w) / self.l;
+        dx[1] = (self.kt * i - self.b * w - io.u[1]) / self.j;
+    }
+}
+
+pub fn build_dc_motor(p: &Params) -> ParamResult<Built> {
+    let r = p.positive("r", 0.32)?;
+    let l = p.positive("l", 2e-3)?;
+    let ke = p.positive("ke", 0.0859)?;
+    let kt = p.positive("kt", 0.0859)?;
+    let j = p.positive("j", 1e-4)?;
+    let b = p.non_negative("b", 1e-5)?;
+    let omega0 = p.number("omega0", 0.0)?;
+    Ok(Built::new(
+        BlockSpec::new()
+            .input_lagged("v", Quantity::Voltage)
+            .input_lagged("t_load", Quantity::Torque)
+            .output("omega", Quantity::AngularSpeed)
+            .output("i", Quantity::Current)
+            .output("torque", Quantity::Torque)
+            .state("i", Quantity::Current)
+            .state("omega", Quantity::AngularSpeed),
+        DcMotor {
+            r,
+            l,
+            ke,
+            kt,
+            j,
+            b,
+            omega0,
+        },
+    ))
+}
+
+/// Linear force motor of a direct-drive valve: a coil (R, L) driven by a voltage, with
+/// optional back-EMF from the armature velocity:
+///
+/// ```text
+/// L di/dt = v - R i - ke v_arm
+/// force   = kf i
+/// ```
+///
+/// Inputs `v` [voltage] (lagged) and, when `ke` > 0, `v_arm` [velocity] (lagged);
+/// outputs `force` [force], `i` [current]; state `i`.
+/// Params: `r` = 5 Ohm (> 0), `l` = 5e-3 H (> 0), `kf` = 20 N/A, `ke` = 0 V s/m (>= 0).
+pub struct ForceMotor {
+    r: f64,
+    l: f64,
+    kf: f64,
+    ke: f64,
+}
+
+impl Block for ForceMotor {
+    fn outputs(&self, io: &Io, y: &mut [f64]) {
+        y[0] = self.kf * io.x[0];
+        y[1] = io.x[0];
+    }
+    fn derivatives(&self, io: &Io, dx: &mut [f64]) {
+        let emf = if self.ke > 0.0 {
+            self.ke * io.u[1]
+        } else {
+            0.0
+        };
+        dx[0] = (io.u[0] - self.r * io.x[0] - emf) / self.l;
+    }
+}
+
+pub fn build_force_motor(p: &Params) -> ParamResult<Built> {
+    let r = p.positive("r", 5.0)?;
+    let l = p.positive("l", 5e-3)?;
+    let kf = p.number("kf", 20.0)?;
+    let ke = p.non_negative("ke", 0.0)?;
+    let mut spec = BlockSpec::new().input_lagged("v", Quantity::Voltage);
+    if ke > 0.0 {
+        spec = spec.input_lagged("v_arm", Quantity::Velocity);
+    }
+    Ok(Built::new(
+        spec.output("force", Quantity::Force)
+            .output("i", Quantity::Current)
+            .state("i", Quantity::Current),
+        ForceMotor { r, l, kf, ke },
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testkit::{self, Harness};
+    use servoscope_engine::{BlockKind, ParamValue};
+
+    #[test]
+    fn dc_motor_reaches_the_no_load_steady_speed() {
+        let kind = BlockKind {
+            name: "dc_motor",
+            category: "electrical",
+            summary: "",
+            build: build_dc_motor,
+        };
+        let (r, kt, ke, b) = (0.32, 0.0859, 0.0859, 1e-5);
+        let built = testkit::build(&kind, &[("b", ParamValue::Number(b))]).unwrap();
+        assert!(built.spec.inputs.iter().all(|p| !p.direct));
+        let mut h = Harness::new(built);
+        // poles -80 +- 177j rad/s: after 0.4 s the transient is e^-32 of its start
+        let out = h.run(0.4, 1e-5, &|_| vec![24.0, 0.0]);
+        let y = &out.last().unwrap().1;
+        let w = kt * 24.0 / (kt * ke + r * b);
+        assert!((y[0] - w).abs() < 1e-6 * w, "{} vs {w}", y[0]);
+        // the current then only covers the viscous torque
+        assert!(
+            (y[1] - b * w / kt).abs() < 1e-6,
+            "i {} vs {}",
+            y[1],
+            b * w / kt
+        );
+        assert!((y[2] - b * w).abs() < 1e-7);
+        // a load torque lowers the speed by R T / (kt ke + R b)
+        let out = h.run(0.8, 1e-5, &|_| vec![24.0, 0.05]);
+        let w2 = (kt * 24.0 - r * 0.05) / (kt * ke + r * b);
+        assert!((out.last().unwrap().1[0] - w2).abs() < 1e-5 * w2);
+    }
+
+    #[test]
+    fn force_motor_current_and_force() {
+        let kind = BlockKind {
+            name: "force_motor",
+            category: "electrical",
+            summary: "",
+            build: build_force_motor,
+        };
+        let mut h = Harness::new(testkit::build(&kind, &[]).unwrap());
+        let tau = 5e-3 / 5.0;
+        for (t, y) in h.run(5e-3, 1e-6, &|_| vec![10.0]) {
+            let i = 2.0 * (1.0 - (-t / tau).exp());
+            assert!((y[1] - i).abs() < 1e-9);
+            assert!((y[0] - 20.0 * i).abs() < 1e-8);
+        }
+    }
+}

@@ -1,0 +1,104 @@
+//! Playback of a piecewise-linear time profile.
+
+use crate::signal::common::{interp1, quantity};
+use servoscope_engine::{Block, BlockSpec, Built, Io, ParamError, ParamResult, Params};
+
+/// Playback: `y(t)` by linear interpolation in the table (`times`, `values`), held at the
+/// first value before `times[0]` and at the last after the end. Equal neighbouring times
+/// make a jump (the later value applies from that time).
+///
+/// Output `y` [`quantity`]. Params: `times` = [0, 1] s (non-decreasing), `values` = [0, 1]
+/// (same length), `quantity` = "signal".
+pub struct Playback {
+    times: Vec<f64>,
+    values: Vec<f64>,
+}
+
+impl Block for Playback {
+    fn outputs(&self, io: &Io, y: &mut [f64]) {
+        y[0] = interp1(&self.times, &self.values, io.t);
+    }
+}
+
+pub fn build(p: &Params) -> ParamResult<Built> {
+    let times = p.list("times", &[0.0, 1.0])?;
+    let values = p.list("values", &[0.0, 1.0])?;
+    let q = quantity(p, "quantity", "signal")?;
+    if times.is_empty() {
+        return Err(ParamError::new("times", "needs at least one entry"));
+    }
+    if values.len() != times.len() {
+        return Err(ParamError::new(
+            "values",
+            format!(
+                "needs one value per time: {} times, {} values",
+                times.len(),
+                values.len()
+            ),
+        ));
+    }
+    if let Some(i) = (1..times.len()).find(|&i| times[i] < times[i - 1]) {
+        return Err(ParamError::new(
+            "times",
+            format!(
+                "must be non-decreasing, but entry {i} ({}) is below the one before",
+                times[i]
+            ),
+        ));
+    }
+    if let Some(i) =
+        (2..times.len()).find(|&i| times[i] == times[i - 1] && times[i - 1] == times[i - 2])
+    {
+        return Err(ParamError::new(
+            "times",
+            format!("at most two entries may share a time (entry {i})"),
+        ));
+    }
+    Ok(Built::new(
+        BlockSpec::new().output("y", q),
+        Playback { times, values },
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testkit;
+    use servoscope_engine::{BlockKind, ParamValue};
+
+    #[test]
+    fn interpolates_and_holds() {
+        let kind = BlockKind {
+            name: "playback",
+            category: "sources",
+            summary: "",
+            build,
+        };
+        let b = testkit::build(
+            &kind,
+            &[
+                ("times", ParamValue::List(vec![1.0, 2.0, 4.0])),
+                ("values", ParamValue::List(vec![10.0, 20.0, 0.0])),
+            ],
+        )
+        .unwrap();
+        let at = |t: f64| {
+            let mut y = [0.0];
+            b.block.outputs(
+                &Io {
+                    t,
+                    u: &[],
+                    x: &[],
+                    d: &[],
+                },
+                &mut y,
+            );
+            y[0]
+        };
+        assert_eq!(at(0.0), 10.0);
+        assert_eq!(at(1.5), 15.0);
+        assert_eq!(at(3.0), 10.0);
+        assert_eq!(at(9.0), 0.0);
+        assert!(testkit::build(&kind, &[("values", ParamValue::List(vec![1.0]))]).is_err());
+    }
+}
