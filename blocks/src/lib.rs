@@ -5,16 +5,26 @@
 
 use servoscope_engine::Registry;
 
+pub mod control;
+pub mod electrical;
 pub mod hydraulic;
 pub mod mechanical;
+pub mod sensors;
+pub mod signal;
+pub mod sources;
 
 #[cfg(test)]
 pub(crate) mod testkit;
 
-/// The registry of every block kind in the library.
+/// The registry of every block kind in the library, in palette order.
 pub fn registry() -> Registry {
     let mut r = Registry::new();
+    sources::register(&mut r);
+    signal::register(&mut r);
+    control::register(&mut r);
     hydraulic::register(&mut r);
     mechanical::register(&mut r);
+    electrical::register(&mut r);
+    sensors::register(&mut r);
     r
 }

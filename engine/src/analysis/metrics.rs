@@ -49,7 +49,11 @@ impl ExperimentFit {
     }
     /// Residual (simulated - measured) of channel `c`.
     pub fn residual(&self, c: usize) -> Vec<f64> {
-        self.simulated[c].iter().zip(&self.measured[c]).map(|(s, m)| s - m).collect()
+        self.simulated[c]
+            .iter()
+            .zip(&self.measured[c])
+            .map(|(s, m)| s - m)
+            .collect()
     }
 }
 
@@ -78,18 +82,39 @@ pub fn noise_level(y: &[f64]) -> f64 {
     if y.len() < 5 {
         return 0.0;
     }
-    let mut d2: Vec<f64> = y.windows(3).map(|w| (w[2] - 2.0 * w[1] + w[0]).abs()).collect();
+    let mut d2: Vec<f64> = y
+        .windows(3)
+        .map(|w| (w[2] - 2.0 * w[1] + w[0]).abs())
+        .collect();
     let mid = d2.len() / 2;
     d2.select_nth_unstable_by(mid, f64::total_cmp);
     let sigma = 1.4826 * d2[mid] / 6f64.sqrt();
     // Quantised data (encoders, ADCs) has a resolution: the smallest non-zero step.
-    let step = y.windows(2).map(|w| (w[1] - w[0]).abs()).filter(|d| *d > 0.0).fold(f64::INFINITY, f64::min);
-    let range = y.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - y.iter().cloned().fold(f64::INFINITY, f64::min);
-    let resolution = if step.is_finite() { step / 12f64.sqrt() } else { 0.0 };
-    sigma.max(resolution).max(1e-9 * range.abs()).max(f64::MIN_POSITIVE)
+    let step = y
+        .windows(2)
+        .map(|w| (w[1] - w[0]).abs())
+        .filter(|d| *d > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    let range = y.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+        - y.iter().cloned().fold(f64::INFINITY, f64::min);
+    let resolution = if step.is_finite() {
+        step / 12f64.sqrt()
+    } else {
+        0.0
+    };
+    sigma
+        .max(resolution)
+        .max(1e-9 * range.abs())
+        .max(f64::MIN_POSITIVE)
 }
 
-fn channel_fit(name: &str, quantity: Quantity, sim: &[f64], meas: &[f64], noise: f64) -> ChannelFit {
+fn channel_fit(
+    name: &str,
+    quantity: Quantity,
+    sim: &[f64],
+    meas: &[f64],
+    noise: f64,
+) -> ChannelFit {
     let n = sim.len().min(meas.len());
     let (mut se, mut max_e) = (0.0, 0.0f64);
     for k in 0..n {
@@ -98,7 +123,11 @@ fn channel_fit(name: &str, quantity: Quantity, sim: &[f64], meas: &[f64], noise:
         max_e = max_e.max(e.abs());
     }
     let rms = (se / n.max(1) as f64).sqrt();
-    let (lo, hi) = meas[..n].iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+    let (lo, hi) = meas[..n]
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+            (lo.min(v), hi.max(v))
+        });
     let range = hi - lo;
     let ms = mean(meas[..n].iter().copied());
     let ss = mean(sim[..n].iter().copied());
@@ -109,7 +138,11 @@ fn channel_fit(name: &str, quantity: Quantity, sim: &[f64], meas: &[f64], noise:
         vm += a * a;
         vs += b * b;
     }
-    let correlation = if vm > 0.0 && vs > 0.0 { cov / (vm * vs).sqrt() } else { 0.0 };
+    let correlation = if vm > 0.0 && vs > 0.0 {
+        cov / (vm * vs).sqrt()
+    } else {
+        0.0
+    };
     ChannelFit {
         channel: name.into(),
         quantity,
@@ -125,12 +158,32 @@ fn channel_fit(name: &str, quantity: Quantity, sim: &[f64], meas: &[f64], noise:
 
 /// Compares a simulated trace with the experiment's measured columns (the outports that
 /// have one). `noise` optionally fixes the noise level per channel name.
-pub fn compare_trace(exp: &Experiment, trace: &Trace, noise: Option<&dyn Fn(&str) -> Option<f64>>) -> ExperimentFit {
-    let mut fit = ExperimentFit { name: exp.name.clone(), channels: Vec::new(), time: trace.time.clone(), measured: Vec::new(), simulated: Vec::new() };
+pub fn compare_trace(
+    exp: &Experiment,
+    trace: &Trace,
+    noise: Option<&dyn Fn(&str) -> Option<f64>>,
+) -> ExperimentFit {
+    let mut fit = ExperimentFit {
+        name: exp.name.clone(),
+        channels: Vec::new(),
+        time: trace.time.clone(),
+        measured: Vec::new(),
+        simulated: Vec::new(),
+    };
     for (c, name) in trace.names.iter().enumerate() {
-        let Some(meas) = exp.table.column(name) else { continue };
-        let sigma = noise.and_then(|f| f(name)).unwrap_or_else(|| noise_level(meas));
-        fit.channels.push(channel_fit(name, trace.quantities[c], &trace.values[c], meas, sigma));
+        let Some(meas) = exp.table.column(name) else {
+            continue;
+        };
+        let sigma = noise
+            .and_then(|f| f(name))
+            .unwrap_or_else(|| noise_level(meas));
+        fit.channels.push(channel_fit(
+            name,
+            trace.quantities[c],
+            &trace.values[c],
+            meas,
+            sigma,
+        ));
         fit.measured.push(meas.to_vec());
         fit.simulated.push(trace.values[c].clone());
     }
@@ -138,20 +191,43 @@ pub fn compare_trace(exp: &Experiment, trace: &Trace, noise: Option<&dyn Fn(&str
 }
 
 /// Simulates every experiment (in parallel) and compares.
-pub fn compare(model: &Model, registry: &Registry, overrides: &Scope, exps: &[Experiment], sim: &Simulation) -> Result<Comparison> {
+pub fn compare(
+    model: &Model,
+    registry: &Registry,
+    overrides: &Scope,
+    exps: &[Experiment],
+    sim: &Simulation,
+) -> Result<Comparison> {
     let fits: Vec<ExperimentFit> = exps
         .par_iter()
-        .map(|e| run_experiment(model, registry, overrides, e, sim).map(|tr| compare_trace(e, &tr, None)))
+        .map(|e| {
+            run_experiment(model, registry, overrides, e, sim).map(|tr| compare_trace(e, &tr, None))
+        })
         .collect::<Result<_>>()?;
     Ok(summarise(fits))
 }
 
 /// Totals over experiments.
 pub fn summarise(experiments: Vec<ExperimentFit>) -> Comparison {
-    let error = mean(experiments.iter().flat_map(|e| e.channels.iter().map(|c| c.nrmse)));
-    let chi2 = experiments.iter().flat_map(|e| e.channels.iter().map(|c| c.chi2)).sum();
-    let n = experiments.iter().flat_map(|e| e.channels.iter().map(|c| c.n)).sum();
-    Comparison { experiments, error, chi2, n }
+    let error = mean(
+        experiments
+            .iter()
+            .flat_map(|e| e.channels.iter().map(|c| c.nrmse)),
+    );
+    let chi2 = experiments
+        .iter()
+        .flat_map(|e| e.channels.iter().map(|c| c.chi2))
+        .sum();
+    let n = experiments
+        .iter()
+        .flat_map(|e| e.channels.iter().map(|c| c.n))
+        .sum();
+    Comparison {
+        experiments,
+        error,
+        chi2,
+        n,
+    }
 }
 
 #[cfg(test)]
@@ -163,7 +239,9 @@ mod tests {
         // deterministic pseudo-random normal noise (Box-Muller on an LCG)
         let mut s: u64 = 42;
         let mut uni = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64
         };
         let sigma = 1e4;
@@ -181,7 +259,9 @@ mod tests {
     #[test]
     fn quantised_signal_gets_its_resolution_as_noise_floor() {
         let q = 2.5e-5;
-        let y: Vec<f64> = (0..1000).map(|k| ((k as f64 * 1e-6) / q).round() * q).collect();
+        let y: Vec<f64> = (0..1000)
+            .map(|k| ((k as f64 * 1e-6) / q).round() * q)
+            .collect();
         let est = noise_level(&y);
         assert!((est - q / 12f64.sqrt()).abs() < 1e-12, "{est}");
     }
