@@ -20,6 +20,44 @@ pub enum Command {
     Check { model: PathBuf },
     /// Simulate a model, optionally driven by measured data.
     Run(RunArgs),
+    /// Compare a model with measurements: errors per experiment and channel.
+    Compare(CompareArgs),
+    /// Calibrate the uncertain parameters (those with bounds) on measurements.
+    Fit(FitArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct CompareArgs {
+    pub model: PathBuf,
+    #[command(flatten)]
+    pub data: DataArgs,
+    #[command(flatten)]
+    pub sim: SimArgs,
+    /// Write the figures as JSON.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Write an HTML report with plots into this folder.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub struct FitArgs {
+    pub model: PathBuf,
+    #[command(flatten)]
+    pub data: DataArgs,
+    #[command(flatten)]
+    pub sim: SimArgs,
+    /// Parameters to fit (default: every parameter with bounds).
+    #[arg(long, value_delimiter = ',')]
+    pub params: Vec<String>,
+    /// Where to write the fitted model (never the input file).
+    #[arg(long, short)]
+    pub out: Option<PathBuf>,
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    #[arg(long)]
+    pub report: Option<PathBuf>,
 }
 
 /// Options shared by every command that simulates.

@@ -2,6 +2,8 @@
 
 mod check;
 mod common;
+mod compare;
+mod fit;
 mod run;
 
 use crate::args::{Cli, Command};
@@ -11,5 +13,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Check { model } => check::check(&model),
         Command::Run(a) => run::run(&a),
+        Command::Compare(a) => compare::compare(&a),
+        Command::Fit(a) => fit::fit(&a),
     }
 }

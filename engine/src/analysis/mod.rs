@@ -1,6 +1,8 @@
 //! Analysis: pure functions from (model, experiments) to numbers and series. They hold
 //! no state and print nothing; the CLI and the editor present their results.
 
+pub mod fit;
 pub mod metrics;
 
+pub use fit::{fit, uncertain_params, FitOptions, FitParam, FitResult, Objective};
 pub use metrics::{compare, compare_trace, noise_level, ChannelFit, Comparison, ExperimentFit};

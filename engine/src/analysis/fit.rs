@@ -1,0 +1,328 @@
+//! Calibration: fits declared uncertain parameters within their bounds over all
+//! experiments at once, by Levenberg-Marquardt on noise-weighted residuals (a
+//! likelihood, not an average of relative errors). Reports values, 1-sigma
+//! uncertainties and correlations.
+
+use super::metrics::{compare_trace, noise_level, summarise, Comparison};
+use crate::diagram::Simulation;
+use crate::error::{Error, Result};
+use crate::experiment::{run_experiment, Experiment, Model};
+use crate::expr::Scope;
+use crate::registry::Registry;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::collections::HashMap;
+
+/// A parameter to fit: its name and SI bounds.
+#[derive(Clone, Debug, Serialize)]
+pub struct FitParam {
+    pub name: String,
+    pub lo: f64,
+    pub hi: f64,
+}
+
+/// What a fit found.
+#[derive(Clone, Debug, Serialize)]
+pub struct FitResult {
+    pub params: Vec<FitParam>,
+    pub initial: Vec<f64>,
+    pub values: Vec<f64>,
+    /// 1-sigma uncertainty of each value (from the Gauss-Newton covariance).
+    pub std: Vec<f64>,
+    /// Correlation matrix, row-major.
+    pub correlation: Vec<Vec<f64>>,
+    pub chi2_before: f64,
+    pub chi2_after: f64,
+    pub n_residuals: usize,
+    pub iterations: usize,
+    pub simulations: usize,
+    #[serde(skip)]
+    pub after: Option<Comparison>,
+}
+
+impl FitResult {
+    /// The fitted values as overrides.
+    pub fn scope(&self) -> Scope {
+        self.params.iter().zip(&self.values).map(|(p, v)| (p.name.clone(), *v)).collect()
+    }
+}
+
+/// Options of a fit.
+#[derive(Clone, Debug)]
+pub struct FitOptions {
+    pub max_iterations: usize,
+    /// Relative decrease of chi-square below which the fit stops.
+    pub tolerance: f64,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        FitOptions { max_iterations: 25, tolerance: 1e-5 }
+    }
+}
+
+/// The uncertain parameters of a model: those with bounds, optionally only `names`.
+pub fn uncertain_params(model: &Model, names: Option<&[String]>) -> Result<Vec<FitParam>> {
+    let scope = Scope::new();
+    let mut out = Vec::new();
+    for (name, p) in &model.diagram.parameters {
+        if let Some(wanted) = names {
+            if !wanted.contains(name) {
+                continue;
+            }
+        }
+        let (_, bounds) = crate::compile::parameter_si(name, p, &scope).unwrap_or((0.0, p.bounds));
+        match bounds {
+            Some((lo, hi)) if lo < hi => out.push(FitParam { name: name.clone(), lo, hi }),
+            Some(_) => return Err(Error::Usage(format!("parameter '{name}': bounds must be (low, high) with low < high"))),
+            None if names.is_some() => return Err(Error::Usage(format!("parameter '{name}' has no bounds; give it `bounds: (lo, hi)` to fit it"))),
+            None => {}
+        }
+    }
+    if let Some(wanted) = names {
+        for w in wanted {
+            if !model.diagram.parameters.contains_key(w) {
+                return Err(Error::Usage(format!(
+                    "no model parameter '{w}' to fit{}",
+                    crate::suggest::did_you_mean(w, model.diagram.parameters.keys().map(|s| s.as_str()))
+                )));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Noise level of every measured channel of every experiment, estimated once.
+pub type NoiseMap = HashMap<(String, String), f64>;
+
+pub fn noise_map(exps: &[Experiment], channels: &[String]) -> NoiseMap {
+    let mut m = NoiseMap::new();
+    for e in exps {
+        for c in channels {
+            if let Some(col) = e.table.column(c) {
+                m.insert((e.name.clone(), c.clone()), noise_level(col));
+            }
+        }
+    }
+    m
+}
+
+/// Evaluates the model on all experiments for one parameter set.
+pub struct Objective<'a> {
+    pub model: &'a Model,
+    pub registry: &'a Registry,
+    pub base: Scope,
+    pub exps: &'a [Experiment],
+    pub sim: &'a Simulation,
+    pub noise: NoiseMap,
+}
+
+impl Objective<'_> {
+    fn scope(&self, params: &[FitParam], values: &[f64]) -> Scope {
+        let mut s = self.base.clone();
+        for (p, v) in params.iter().zip(values) {
+            s.insert(p.name.clone(), *v);
+        }
+        s
+    }
+
+    /// Weighted residuals of experiment `e` (None when the simulation fails).
+    fn residuals_of(&self, scope: &Scope, e: &Experiment) -> Option<Vec<f64>> {
+        let tr = run_experiment(self.model, self.registry, scope, e, self.sim).ok()?;
+        let mut r = Vec::new();
+        for (c, name) in tr.names.iter().enumerate() {
+            let Some(meas) = e.table.column(name) else { continue };
+            let sigma = self.noise.get(&(e.name.clone(), name.clone())).copied().unwrap_or_else(|| noise_level(meas));
+            r.extend(tr.values[c].iter().zip(meas).map(|(s, m)| (s - m) / sigma));
+        }
+        r.iter().all(|v| v.is_finite()).then_some(r)
+    }
+
+    /// All weighted residuals for a set of parameter vectors, simulated in parallel.
+    fn residuals_many(&self, params: &[FitParam], sets: &[Vec<f64>]) -> Vec<Option<Vec<f64>>> {
+        let jobs: Vec<(usize, usize)> = (0..sets.len()).flat_map(|s| (0..self.exps.len()).map(move |e| (s, e))).collect();
+        let scopes: Vec<Scope> = sets.iter().map(|v| self.scope(params, v)).collect();
+        let parts: Vec<Option<Vec<f64>>> = jobs.par_iter().map(|&(s, e)| self.residuals_of(&scopes[s], &self.exps[e])).collect();
+        let mut out = Vec::with_capacity(sets.len());
+        for s in 0..sets.len() {
+            let mut all = Vec::new();
+            let mut ok = true;
+            for e in 0..self.exps.len() {
+                match &parts[s * self.exps.len() + e] {
+                    Some(r) => all.extend_from_slice(r),
+                    None => ok = false,
+                }
+            }
+            out.push(ok.then_some(all));
+        }
+        out
+    }
+
+    /// Comparison at a parameter set, with the fit's noise levels.
+    pub fn comparison(&self, params: &[FitParam], values: &[f64]) -> Result<Comparison> {
+        let scope = self.scope(params, values);
+        let fits = self
+            .exps
+            .par_iter()
+            .map(|e| {
+                let tr = run_experiment(self.model, self.registry, &scope, e, self.sim)?;
+                let noise = |c: &str| self.noise.get(&(e.name.clone(), c.to_string())).copied();
+                Ok(compare_trace(e, &tr, Some(&noise)))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        Ok(summarise(fits))
+    }
+}
+
+fn chi2(r: &[f64]) -> f64 {
+    r.iter().map(|v| v * v).sum()
+}
+
+/// Levenberg-Marquardt in coordinates normalised to the bounds (each parameter in
+/// [0, 1]), steps projected back into the box. `start` gives initial SI values.
+pub fn fit(obj: &Objective, params: &[FitParam], start: &[f64], opts: &FitOptions, progress: &(dyn Fn(usize, f64) + Sync)) -> Result<FitResult> {
+    let p = params.len();
+    let to_si = |z: &[f64]| -> Vec<f64> { params.iter().zip(z).map(|(fp, zi)| fp.lo + zi.clamp(0.0, 1.0) * (fp.hi - fp.lo)).collect() };
+    let mut z: Vec<f64> = params.iter().zip(start).map(|(fp, v)| ((v - fp.lo) / (fp.hi - fp.lo)).clamp(0.0, 1.0)).collect();
+    let mut sims = obj.exps.len();
+    let r0 = obj.residuals_many(params, &[to_si(&z)]).pop().flatten().ok_or_else(|| Error::Usage("the model fails to simulate at the starting parameters".into()))?;
+    let chi2_before = chi2(&r0);
+    let mut r = r0;
+    let mut cost = chi2_before;
+    let mut lambda = 1e-3;
+    let mut jtj = vec![0.0; p * p];
+    let mut iterations = 0;
+    let mut jac: Vec<Vec<f64>> = Vec::new();
+    for it in 0..opts.max_iterations {
+        iterations = it + 1;
+        progress(it, cost);
+        // Forward-difference Jacobian, one perturbed parameter set per column.
+        let h: Vec<f64> = z.iter().map(|zi| if *zi > 0.999 { -1e-4 } else { 1e-4 }).collect();
+        let sets: Vec<Vec<f64>> = (0..p)
+            .map(|j| {
+                let mut zz = z.clone();
+                zz[j] += h[j];
+                to_si(&zz)
+            })
+            .collect();
+        sims += p * obj.exps.len();
+        let cols = obj.residuals_many(params, &sets);
+        jac = cols
+            .into_iter()
+            .enumerate()
+            .map(|(j, c)| match c {
+                Some(c) => c.iter().zip(&r).map(|(a, b)| (a - b) / h[j]).collect(),
+                None => vec![0.0; r.len()],
+            })
+            .collect();
+        let mut g = vec![0.0; p];
+        for a in 0..p {
+            g[a] = jac[a].iter().zip(&r).map(|(x, y)| x * y).sum();
+            for b in a..p {
+                let v: f64 = jac[a].iter().zip(&jac[b]).map(|(x, y)| x * y).sum();
+                jtj[a * p + b] = v;
+                jtj[b * p + a] = v;
+            }
+        }
+        // Try damped steps until one lowers chi-square.
+        let mut improved = false;
+        for _ in 0..8 {
+            let mut a = jtj.clone();
+            for i in 0..p {
+                a[i * p + i] += lambda * jtj[i * p + i].max(1e-12);
+            }
+            let mut piv = vec![0; p];
+            let mut step: Vec<f64> = g.iter().map(|v| -v).collect();
+            if crate::solver::dense::lu_factor(&mut a, p, &mut piv).is_err() {
+                lambda *= 10.0;
+                continue;
+            }
+            crate::solver::dense::lu_solve(&a, p, &piv, &mut step);
+            let z_new: Vec<f64> = z.iter().zip(&step).map(|(zi, s)| (zi + s).clamp(0.0, 1.0)).collect();
+            sims += obj.exps.len();
+            match obj.residuals_many(params, &[to_si(&z_new)]).pop().flatten() {
+                Some(r_new) if chi2(&r_new) < cost => {
+                    let c_new = chi2(&r_new);
+                    let rel = (cost - c_new) / cost.max(1e-300);
+                    z = z_new;
+                    r = r_new;
+                    cost = c_new;
+                    lambda = (lambda * 0.3).max(1e-7);
+                    improved = true;
+                    if rel < opts.tolerance {
+                        return finish(obj, params, start, &z, &to_si, &jac, cost, chi2_before, r.len(), iterations, sims);
+                    }
+                    break;
+                }
+                _ => lambda *= 10.0,
+            }
+        }
+        if !improved {
+            break;
+        }
+    }
+    finish(obj, params, start, &z, &to_si, &jac, cost, chi2_before, r.len(), iterations, sims)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    obj: &Objective,
+    params: &[FitParam],
+    start: &[f64],
+    z: &[f64],
+    to_si: &dyn Fn(&[f64]) -> Vec<f64>,
+    jac: &[Vec<f64>],
+    cost: f64,
+    chi2_before: f64,
+    n: usize,
+    iterations: usize,
+    simulations: usize,
+) -> Result<FitResult> {
+    let p = params.len();
+    let values = to_si(z);
+    // Covariance in normalised coordinates: s^2 (J^T J)^-1, s^2 = chi2 / (N - p).
+    let mut std = vec![f64::NAN; p];
+    let mut correlation = vec![vec![f64::NAN; p]; p];
+    if jac.len() == p && p > 0 {
+        let mut a = vec![0.0; p * p];
+        for i in 0..p {
+            for j in 0..p {
+                a[i * p + j] = jac[i].iter().zip(&jac[j]).map(|(x, y)| x * y).sum();
+            }
+        }
+        let mut piv = vec![0; p];
+        if crate::solver::dense::lu_factor(&mut a, p, &mut piv).is_ok() {
+            let s2 = cost / (n.saturating_sub(p).max(1)) as f64;
+            let mut cov = vec![0.0; p * p];
+            for j in 0..p {
+                let mut e = vec![0.0; p];
+                e[j] = 1.0;
+                crate::solver::dense::lu_solve(&a, p, &piv, &mut e);
+                for i in 0..p {
+                    cov[i * p + j] = e[i] * s2;
+                }
+            }
+            for i in 0..p {
+                let w = params[i].hi - params[i].lo;
+                std[i] = cov[i * p + i].max(0.0).sqrt() * w;
+                for j in 0..p {
+                    correlation[i][j] = cov[i * p + j] / (cov[i * p + i] * cov[j * p + j]).sqrt();
+                }
+            }
+        }
+    }
+    let after = obj.comparison(params, &values).ok();
+    Ok(FitResult {
+        params: params.to_vec(),
+        initial: start.to_vec(),
+        values,
+        std,
+        correlation,
+        chi2_before,
+        chi2_after: cost,
+        n_residuals: n,
+        iterations,
+        simulations,
+        after,
+    })
+}
