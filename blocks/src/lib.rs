@@ -6,6 +6,7 @@
 use servoscope_engine::Registry;
 
 pub mod control;
+pub mod effects;
 pub mod electrical;
 pub mod hydraulic;
 pub mod mechanical;

@@ -224,7 +224,13 @@ where
 pub fn set_parameters_si(d: &mut Diagram, values: &std::collections::BTreeMap<String, f64>) {
     for (name, v) in values {
         if let Some(p) = d.parameters.get_mut(name) {
-            let factor = if p.unit.is_empty() { 1.0 } else { crate::units::parse_unit(&p.unit).map(|u| u.factor).unwrap_or(1.0) };
+            let factor = if p.unit.is_empty() {
+                1.0
+            } else {
+                crate::units::parse_unit(&p.unit)
+                    .map(|u| u.factor)
+                    .unwrap_or(1.0)
+            };
             p.value = ParamValue::Number(v / factor);
         }
     }

@@ -10,6 +10,7 @@ pub mod block;
 pub mod compile;
 pub mod compiled;
 pub mod diagram;
+pub mod effect;
 pub mod error;
 pub mod experiment;
 pub mod expr;

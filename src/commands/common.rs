@@ -81,14 +81,17 @@ pub fn progress_bar(label: &str) -> Option<indicatif::ProgressBar> {
 /// Commands that compare need at least one experiment.
 pub fn require_data(exps: &[Experiment], command: &str) -> Result<()> {
     if exps.is_empty() {
-        return Err(Error::Usage(format!("{command} needs measurements: --data FILE.csv ... or --suite SUITE.ron")));
+        return Err(Error::Usage(format!(
+            "{command} needs measurements: --data FILE.csv ... or --suite SUITE.ron"
+        )));
     }
     Ok(())
 }
 
 /// Writes any serialisable value as pretty JSON, atomically.
 pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
-    let text = serde_json::to_string_pretty(value).map_err(|e| Error::Usage(format!("cannot write JSON: {e}")))?;
+    let text = serde_json::to_string_pretty(value)
+        .map_err(|e| Error::Usage(format!("cannot write JSON: {e}")))?;
     servoscope_engine::io::atomic_write(path, text.as_bytes())
 }
 
@@ -96,7 +99,10 @@ pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
 /// the input file).
 pub fn write_model(model: &Model, input: &Path, out: &Path, values: &Scope) -> Result<()> {
     if same_file(input, out) {
-        return Err(Error::Usage(format!("{}: refusing to overwrite the input model; choose another -o", out.display())));
+        return Err(Error::Usage(format!(
+            "{}: refusing to overwrite the input model; choose another -o",
+            out.display()
+        )));
     }
     let mut d = model.diagram.clone();
     servoscope_engine::diagram::set_parameters_si(&mut d, values);

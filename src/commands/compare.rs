@@ -1,6 +1,8 @@
 //! `servoscope compare MODEL --data A.csv [B.csv ...]`: how far the model is from the data.
 
-use super::common::{experiments, load_model, overrides, registry, require_data, settings, write_json};
+use super::common::{
+    experiments, load_model, overrides, registry, require_data, settings, write_json,
+};
 use crate::args::CompareArgs;
 use servoscope_engine::analysis::{compare as compare_all, Comparison};
 use servoscope_engine::Result;
@@ -20,7 +22,10 @@ pub fn compare(a: &CompareArgs) -> Result<()> {
 
 /// The per-experiment, per-channel table.
 pub fn print_comparison(cmp: &Comparison) {
-    println!("{:<16} {:<8} {:>10} {:>12} {:>8} {:>10}", "experiment", "channel", "NRMSE %", "max error", "corr", "chi2/N");
+    println!(
+        "{:<16} {:<8} {:>10} {:>12} {:>8} {:>10}",
+        "experiment", "channel", "NRMSE %", "max error", "corr", "chi2/N"
+    );
     for e in &cmp.experiments {
         for c in &e.channels {
             println!(
@@ -34,5 +39,9 @@ pub fn print_comparison(cmp: &Comparison) {
             );
         }
     }
-    println!("overall error (mean NRMSE) {:.4} %   chi2/N {:.3}", 100.0 * cmp.error, cmp.chi2 / cmp.n.max(1) as f64);
+    println!(
+        "overall error (mean NRMSE) {:.4} %   chi2/N {:.3}",
+        100.0 * cmp.error,
+        cmp.chi2 / cmp.n.max(1) as f64
+    );
 }

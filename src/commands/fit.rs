@@ -1,6 +1,8 @@
 //! `servoscope fit MODEL --data ... [--params beta,Cd] -o FITTED.ron`.
 
-use super::common::{experiments, load_model, overrides, registry, require_data, settings, write_json, write_model};
+use super::common::{
+    experiments, load_model, overrides, registry, require_data, settings, write_json, write_model,
+};
 use super::compare::print_comparison;
 use crate::args::FitArgs;
 use servoscope_engine::analysis::fit::{noise_map, Objective};
@@ -14,15 +16,30 @@ pub fn fit(a: &FitArgs) -> Result<()> {
     let names = (!a.params.is_empty()).then_some(a.params.as_slice());
     let params = uncertain_params(&model, names)?;
     if params.is_empty() {
-        return Err(Error::Usage(format!("{}: no parameter has bounds; nothing to fit", a.model.display())));
+        return Err(Error::Usage(format!(
+            "{}: no parameter has bounds; nothing to fit",
+            a.model.display()
+        )));
     }
     let base = overrides(&a.sim.set)?;
     let sim = settings(&model, &a.sim);
     let reg = registry();
     let scope = model.parameters(&base)?;
     let start: Vec<f64> = params.iter().map(|p| scope[&p.name]).collect();
-    let channels: Vec<String> = model.diagram.outports.iter().map(|o| o.name.clone()).collect();
-    let obj = Objective { model: &model, registry: &reg, base, exps: &exps, sim: &sim, noise: noise_map(&exps, &channels) };
+    let channels: Vec<String> = model
+        .diagram
+        .outports
+        .iter()
+        .map(|o| o.name.clone())
+        .collect();
+    let obj = Objective {
+        model: &model,
+        registry: &reg,
+        base,
+        exps: &exps,
+        sim: &sim,
+        noise: noise_map(&exps, &channels),
+    };
     let before = obj.comparison(&params, &start)?;
     let bar = super::common::progress_bar("fitting");
     let progress = |it: usize, chi2: f64| {
@@ -35,7 +52,10 @@ pub fn fit(a: &FitArgs) -> Result<()> {
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    println!("{:<10} {:>14} {:>14} {:>12} {:>10}", "parameter", "initial", "fitted", "1-sigma", "change %");
+    println!(
+        "{:<10} {:>14} {:>14} {:>12} {:>10}",
+        "parameter", "initial", "fitted", "1-sigma", "change %"
+    );
     for (i, p) in params.iter().enumerate() {
         println!(
             "{:<10} {:>14.6e} {:>14.6e} {:>12.3e} {:>10.3}",
@@ -49,12 +69,26 @@ pub fn fit(a: &FitArgs) -> Result<()> {
     let strong: Vec<String> = (0..params.len())
         .flat_map(|i| (i + 1..params.len()).map(move |j| (i, j)))
         .filter(|&(i, j)| result.correlation[i][j].abs() > 0.9)
-        .map(|(i, j)| format!("{}~{} ({:.2})", params[i].name, params[j].name, result.correlation[i][j]))
+        .map(|(i, j)| {
+            format!(
+                "{}~{} ({:.2})",
+                params[i].name, params[j].name, result.correlation[i][j]
+            )
+        })
         .collect();
     if !strong.is_empty() {
-        println!("strongly correlated (poorly identifiable apart): {}", strong.join(", "));
+        println!(
+            "strongly correlated (poorly identifiable apart): {}",
+            strong.join(", ")
+        );
     }
-    println!("chi2/N {:.3} -> {:.3} in {} iterations, {} simulations", result.chi2_before / result.n_residuals as f64, result.chi2_after / result.n_residuals as f64, result.iterations, result.simulations);
+    println!(
+        "chi2/N {:.3} -> {:.3} in {} iterations, {} simulations",
+        result.chi2_before / result.n_residuals as f64,
+        result.chi2_after / result.n_residuals as f64,
+        result.iterations,
+        result.simulations
+    );
     println!("before:");
     print_comparison(&before);
     if let Some(after) = &result.after {

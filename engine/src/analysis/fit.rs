@@ -43,7 +43,11 @@ pub struct FitResult {
 impl FitResult {
     /// The fitted values as overrides.
     pub fn scope(&self) -> Scope {
-        self.params.iter().zip(&self.values).map(|(p, v)| (p.name.clone(), *v)).collect()
+        self.params
+            .iter()
+            .zip(&self.values)
+            .map(|(p, v)| (p.name.clone(), *v))
+            .collect()
     }
 }
 
@@ -57,7 +61,10 @@ pub struct FitOptions {
 
 impl Default for FitOptions {
     fn default() -> Self {
-        FitOptions { max_iterations: 25, tolerance: 1e-5 }
+        FitOptions {
+            max_iterations: 25,
+            tolerance: 1e-5,
+        }
     }
 }
 
@@ -73,9 +80,21 @@ pub fn uncertain_params(model: &Model, names: Option<&[String]>) -> Result<Vec<F
         }
         let (_, bounds) = crate::compile::parameter_si(name, p, &scope).unwrap_or((0.0, p.bounds));
         match bounds {
-            Some((lo, hi)) if lo < hi => out.push(FitParam { name: name.clone(), lo, hi }),
-            Some(_) => return Err(Error::Usage(format!("parameter '{name}': bounds must be (low, high) with low < high"))),
-            None if names.is_some() => return Err(Error::Usage(format!("parameter '{name}' has no bounds; give it `bounds: (lo, hi)` to fit it"))),
+            Some((lo, hi)) if lo < hi => out.push(FitParam {
+                name: name.clone(),
+                lo,
+                hi,
+            }),
+            Some(_) => {
+                return Err(Error::Usage(format!(
+                    "parameter '{name}': bounds must be (low, high) with low < high"
+                )))
+            }
+            None if names.is_some() => {
+                return Err(Error::Usage(format!(
+                    "parameter '{name}' has no bounds; give it `bounds: (lo, hi)` to fit it"
+                )))
+            }
             None => {}
         }
     }
@@ -84,7 +103,10 @@ pub fn uncertain_params(model: &Model, names: Option<&[String]>) -> Result<Vec<F
             if !model.diagram.parameters.contains_key(w) {
                 return Err(Error::Usage(format!(
                     "no model parameter '{w}' to fit{}",
-                    crate::suggest::did_you_mean(w, model.diagram.parameters.keys().map(|s| s.as_str()))
+                    crate::suggest::did_you_mean(
+                        w,
+                        model.diagram.parameters.keys().map(|s| s.as_str())
+                    )
                 )));
             }
         }
@@ -131,8 +153,14 @@ impl Objective<'_> {
         let tr = run_experiment(self.model, self.registry, scope, e, self.sim).ok()?;
         let mut r = Vec::new();
         for (c, name) in tr.names.iter().enumerate() {
-            let Some(meas) = e.table.column(name) else { continue };
-            let sigma = self.noise.get(&(e.name.clone(), name.clone())).copied().unwrap_or_else(|| noise_level(meas));
+            let Some(meas) = e.table.column(name) else {
+                continue;
+            };
+            let sigma = self
+                .noise
+                .get(&(e.name.clone(), name.clone()))
+                .copied()
+                .unwrap_or_else(|| noise_level(meas));
             r.extend(tr.values[c].iter().zip(meas).map(|(s, m)| (s - m) / sigma));
         }
         r.iter().all(|v| v.is_finite()).then_some(r)
@@ -140,9 +168,14 @@ impl Objective<'_> {
 
     /// All weighted residuals for a set of parameter vectors, simulated in parallel.
     fn residuals_many(&self, params: &[FitParam], sets: &[Vec<f64>]) -> Vec<Option<Vec<f64>>> {
-        let jobs: Vec<(usize, usize)> = (0..sets.len()).flat_map(|s| (0..self.exps.len()).map(move |e| (s, e))).collect();
+        let jobs: Vec<(usize, usize)> = (0..sets.len())
+            .flat_map(|s| (0..self.exps.len()).map(move |e| (s, e)))
+            .collect();
         let scopes: Vec<Scope> = sets.iter().map(|v| self.scope(params, v)).collect();
-        let parts: Vec<Option<Vec<f64>>> = jobs.par_iter().map(|&(s, e)| self.residuals_of(&scopes[s], &self.exps[e])).collect();
+        let parts: Vec<Option<Vec<f64>>> = jobs
+            .par_iter()
+            .map(|&(s, e)| self.residuals_of(&scopes[s], &self.exps[e]))
+            .collect();
         let mut out = Vec::with_capacity(sets.len());
         for s in 0..sets.len() {
             let mut all = Vec::new();
@@ -180,12 +213,34 @@ fn chi2(r: &[f64]) -> f64 {
 
 /// Levenberg-Marquardt in coordinates normalised to the bounds (each parameter in
 /// [0, 1]), steps projected back into the box. `start` gives initial SI values.
-pub fn fit(obj: &Objective, params: &[FitParam], start: &[f64], opts: &FitOptions, progress: &(dyn Fn(usize, f64) + Sync)) -> Result<FitResult> {
+pub fn fit(
+    obj: &Objective,
+    params: &[FitParam],
+    start: &[f64],
+    opts: &FitOptions,
+    progress: &(dyn Fn(usize, f64) + Sync),
+) -> Result<FitResult> {
     let p = params.len();
-    let to_si = |z: &[f64]| -> Vec<f64> { params.iter().zip(z).map(|(fp, zi)| fp.lo + zi.clamp(0.0, 1.0) * (fp.hi - fp.lo)).collect() };
-    let mut z: Vec<f64> = params.iter().zip(start).map(|(fp, v)| ((v - fp.lo) / (fp.hi - fp.lo)).clamp(0.0, 1.0)).collect();
+    let to_si = |z: &[f64]| -> Vec<f64> {
+        params
+            .iter()
+            .zip(z)
+            .map(|(fp, zi)| fp.lo + zi.clamp(0.0, 1.0) * (fp.hi - fp.lo))
+            .collect()
+    };
+    let mut z: Vec<f64> = params
+        .iter()
+        .zip(start)
+        .map(|(fp, v)| ((v - fp.lo) / (fp.hi - fp.lo)).clamp(0.0, 1.0))
+        .collect();
     let mut sims = obj.exps.len();
-    let r0 = obj.residuals_many(params, &[to_si(&z)]).pop().flatten().ok_or_else(|| Error::Usage("the model fails to simulate at the starting parameters".into()))?;
+    let r0 = obj
+        .residuals_many(params, &[to_si(&z)])
+        .pop()
+        .flatten()
+        .ok_or_else(|| {
+            Error::Usage("the model fails to simulate at the starting parameters".into())
+        })?;
     let chi2_before = chi2(&r0);
     let mut r = r0;
     let mut cost = chi2_before;
@@ -197,7 +252,10 @@ pub fn fit(obj: &Objective, params: &[FitParam], start: &[f64], opts: &FitOption
         iterations = it + 1;
         progress(it, cost);
         // Forward-difference Jacobian, one perturbed parameter set per column.
-        let h: Vec<f64> = z.iter().map(|zi| if *zi > 0.999 { -1e-4 } else { 1e-4 }).collect();
+        let h: Vec<f64> = z
+            .iter()
+            .map(|zi| if *zi > 0.999 { -1e-4 } else { 1e-4 })
+            .collect();
         let sets: Vec<Vec<f64>> = (0..p)
             .map(|j| {
                 let mut zz = z.clone();
@@ -238,7 +296,11 @@ pub fn fit(obj: &Objective, params: &[FitParam], start: &[f64], opts: &FitOption
                 continue;
             }
             crate::solver::dense::lu_solve(&a, p, &piv, &mut step);
-            let z_new: Vec<f64> = z.iter().zip(&step).map(|(zi, s)| (zi + s).clamp(0.0, 1.0)).collect();
+            let z_new: Vec<f64> = z
+                .iter()
+                .zip(&step)
+                .map(|(zi, s)| (zi + s).clamp(0.0, 1.0))
+                .collect();
             sims += obj.exps.len();
             match obj.residuals_many(params, &[to_si(&z_new)]).pop().flatten() {
                 Some(r_new) if chi2(&r_new) < cost => {
@@ -250,7 +312,19 @@ pub fn fit(obj: &Objective, params: &[FitParam], start: &[f64], opts: &FitOption
                     lambda = (lambda * 0.3).max(1e-7);
                     improved = true;
                     if rel < opts.tolerance {
-                        return finish(obj, params, start, &z, &to_si, &jac, cost, chi2_before, r.len(), iterations, sims);
+                        return finish(
+                            obj,
+                            params,
+                            start,
+                            &z,
+                            &to_si,
+                            &jac,
+                            cost,
+                            chi2_before,
+                            r.len(),
+                            iterations,
+                            sims,
+                        );
                     }
                     break;
                 }
@@ -261,7 +335,19 @@ pub fn fit(obj: &Objective, params: &[FitParam], start: &[f64], opts: &FitOption
             break;
         }
     }
-    finish(obj, params, start, &z, &to_si, &jac, cost, chi2_before, r.len(), iterations, sims)
+    finish(
+        obj,
+        params,
+        start,
+        &z,
+        &to_si,
+        &jac,
+        cost,
+        chi2_before,
+        r.len(),
+        iterations,
+        sims,
+    )
 }
 
 #[allow(clippy::too_many_arguments)]
