@@ -24,6 +24,46 @@ pub enum Command {
     Compare(CompareArgs),
     /// Calibrate the uncertain parameters (those with bounds) on measurements.
     Fit(FitArgs),
+    /// List the effect catalog.
+    Effects,
+    /// Find which physical effect the model is missing.
+    Diagnose(DiagnoseArgs),
+    /// Add an effect to a model and fit it: writes a new model.
+    Apply(ApplyArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct DiagnoseArgs {
+    pub model: PathBuf,
+    #[command(flatten)]
+    pub data: DataArgs,
+    #[command(flatten)]
+    pub sim: SimArgs,
+    /// Only these effects (comma separated ids).
+    #[arg(long, value_delimiter = ',')]
+    pub only: Vec<String>,
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub struct ApplyArgs {
+    pub model: PathBuf,
+    /// Effect id (see `servoscope effects`).
+    #[arg(long)]
+    pub effect: String,
+    /// Block to attach it to (needed when several blocks qualify).
+    #[arg(long)]
+    pub block: Option<String>,
+    #[command(flatten)]
+    pub data: DataArgs,
+    #[command(flatten)]
+    pub sim: SimArgs,
+    /// The new model (never the input file).
+    #[arg(long, short)]
+    pub out: PathBuf,
 }
 
 #[derive(Args, Debug)]

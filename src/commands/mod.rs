@@ -3,6 +3,7 @@
 mod check;
 mod common;
 mod compare;
+mod diagnose;
 mod fit;
 mod run;
 
@@ -15,5 +16,8 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         Command::Run(a) => run::run(&a),
         Command::Compare(a) => compare::compare(&a),
         Command::Fit(a) => fit::fit(&a),
+        Command::Effects => diagnose::list_effects(),
+        Command::Diagnose(a) => diagnose::diagnose(&a),
+        Command::Apply(a) => diagnose::apply(&a),
     }
 }

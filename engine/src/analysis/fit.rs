@@ -19,6 +19,36 @@ pub struct FitParam {
     pub name: String,
     pub lo: f64,
     pub hi: f64,
+    /// Fitted in log coordinates (positive bounds spanning two decades or more).
+    pub log: bool,
+}
+
+impl FitParam {
+    pub fn new(name: &str, lo: f64, hi: f64) -> Self {
+        FitParam { name: name.into(), lo, hi, log: lo > 0.0 && hi / lo >= 100.0 }
+    }
+    /// SI value of normalised coordinate z in [0, 1].
+    pub fn value(&self, z: f64) -> f64 {
+        let z = z.clamp(0.0, 1.0);
+        if self.log {
+            self.lo * (self.hi / self.lo).powf(z)
+        } else {
+            self.lo + z * (self.hi - self.lo)
+        }
+    }
+    /// Normalised coordinate of an SI value (clamped into the bounds).
+    pub fn coordinate(&self, v: f64) -> f64 {
+        let z = if self.log { (v.max(self.lo) / self.lo).ln() / (self.hi / self.lo).ln() } else { (v - self.lo) / (self.hi - self.lo) };
+        z.clamp(0.0, 1.0)
+    }
+    /// d value / d z at v (for uncertainties).
+    fn slope(&self, v: f64) -> f64 {
+        if self.log {
+            v * (self.hi / self.lo).ln()
+        } else {
+            self.hi - self.lo
+        }
+    }
 }
 
 /// What a fit found.
@@ -80,11 +110,7 @@ pub fn uncertain_params(model: &Model, names: Option<&[String]>) -> Result<Vec<F
         }
         let (_, bounds) = crate::compile::parameter_si(name, p, &scope).unwrap_or((0.0, p.bounds));
         match bounds {
-            Some((lo, hi)) if lo < hi => out.push(FitParam {
-                name: name.clone(),
-                lo,
-                hi,
-            }),
+            Some((lo, hi)) if lo < hi => out.push(FitParam::new(name, lo, hi)),
             Some(_) => {
                 return Err(Error::Usage(format!(
                     "parameter '{name}': bounds must be (low, high) with low < high"
@@ -189,6 +215,11 @@ impl Objective<'_> {
             out.push(ok.then_some(all));
         }
         out
+    }
+
+    /// Chi-square at a parameter set (None when a simulation fails).
+    pub fn chi2_at(&self, params: &[FitParam], values: &[f64]) -> Option<f64> {
+        self.residuals_many(params, &[values.to_vec()]).pop().flatten().map(|r| chi2(&r))
     }
 
     /// Comparison at a parameter set, with the fit's noise levels.
@@ -389,8 +420,7 @@ fn finish(
                 }
             }
             for i in 0..p {
-                let w = params[i].hi - params[i].lo;
-                std[i] = cov[i * p + i].max(0.0).sqrt() * w;
+                std[i] = cov[i * p + i].max(0.0).sqrt() * params[i].slope(values[i]);
                 for j in 0..p {
                     correlation[i][j] = cov[i * p + j] / (cov[i * p + i] * cov[j * p + j]).sqrt();
                 }

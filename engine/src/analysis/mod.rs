@@ -1,8 +1,10 @@
 //! Analysis: pure functions from (model, experiments) to numbers and series. They hold
 //! no state and print nothing; the CLI and the editor present their results.
 
+pub mod diagnose;
 pub mod fit;
 pub mod metrics;
 
+pub use diagnose::{diagnose, Candidate, DiagnoseOptions, Diagnosis};
 pub use fit::{fit, uncertain_params, FitOptions, FitParam, FitResult, Objective};
 pub use metrics::{compare, compare_trace, noise_level, ChannelFit, Comparison, ExperimentFit};

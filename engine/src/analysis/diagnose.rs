@@ -1,0 +1,256 @@
+//! Diagnosis: which catalogued physical effect is the model missing? Calibrate the
+//! baseline, fit every applicable (effect, block) candidate on top of it, penalise
+//! added parameters (BIC: ln N each), confirm the best by cross-validation across the
+//! experiment files, and explain the winners with the evidence from the comparison.
+
+use super::fit::{fit, noise_map, uncertain_params, FitOptions, FitParam, FitResult, Objective};
+use super::metrics::Comparison;
+use crate::diagram::{Diagram, Simulation};
+use crate::effect::Effect;
+use crate::error::{Error, Result};
+use crate::experiment::{Experiment, Model};
+use crate::expr::Scope;
+use crate::registry::Registry;
+use indexmap::IndexMap;
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// Error figures of one model version.
+#[derive(Clone, Debug, Serialize)]
+pub struct Stage {
+    /// Mean NRMSE over experiments and channels, as `compare` reports it.
+    pub error: f64,
+    pub chi2: f64,
+    /// Fitted parameters: value and 1-sigma.
+    pub params: IndexMap<String, (f64, f64)>,
+    #[serde(skip)]
+    pub comparison: Option<Comparison>,
+}
+
+/// One (effect, block) hypothesis, fitted.
+#[derive(Clone, Debug, Serialize)]
+pub struct Candidate {
+    pub effect: String,
+    pub block: String,
+    pub error: f64,
+    pub chi2: f64,
+    pub params: IndexMap<String, (f64, f64)>,
+    /// chi2 decrease over the calibrated baseline minus ln N per added parameter.
+    pub bic_gain: f64,
+    /// chi2 decrease on held-out experiments (2-fold), when computed.
+    pub cv_gain: Option<f64>,
+    pub significant: bool,
+    pub evidence: String,
+    #[serde(skip)]
+    pub diagram: Diagram,
+    #[serde(skip)]
+    pub comparison: Option<Comparison>,
+}
+
+/// The outcome of a diagnosis.
+#[derive(Clone, Debug, Serialize)]
+pub struct Diagnosis {
+    pub baseline: Stage,
+    pub calibrated: Stage,
+    pub candidates: Vec<Candidate>,
+    /// The id of the best significant effect, or "none".
+    pub verdict: String,
+    pub n_residuals: usize,
+    /// The calibrated model (what "none" leaves the user with).
+    #[serde(skip)]
+    pub calibrated_diagram: Diagram,
+}
+
+impl Diagnosis {
+    pub fn best(&self) -> Option<&Candidate> {
+        self.candidates.first().filter(|c| c.significant)
+    }
+}
+
+/// Settings of a diagnosis.
+#[derive(Clone, Debug)]
+pub struct DiagnoseOptions {
+    pub fit: FitOptions,
+    /// How many leading candidates get cross-validated.
+    pub cross_validate: usize,
+    /// Restrict to these effect ids (empty: all).
+    pub only: Vec<String>,
+}
+
+impl Default for DiagnoseOptions {
+    fn default() -> Self {
+        DiagnoseOptions { fit: FitOptions { max_iterations: 15, tolerance: 1e-4 }, cross_validate: 3, only: Vec::new() }
+    }
+}
+
+fn stage(res: &FitResult) -> Stage {
+    Stage {
+        error: res.after.as_ref().map(|c| c.error).unwrap_or(f64::NAN),
+        chi2: res.chi2_after,
+        params: res.params.iter().enumerate().map(|(i, p)| (p.name.clone(), (res.values[i], res.std[i]))).collect(),
+        comparison: res.after.clone(),
+    }
+}
+
+/// Writes fitted values into a diagram's parameters.
+pub fn with_values(d: &Diagram, res: &FitResult) -> Diagram {
+    let mut out = d.clone();
+    crate::diagram::set_parameters_si(&mut out, &res.scope());
+    out
+}
+
+/// Fits `model` (all parameters with bounds) starting from its own values; `starts`
+/// optionally gives alternative values for some parameters, the best of which seeds
+/// the local fit.
+pub fn fit_model(model: &Model, registry: &Registry, exps: &[Experiment], sim: &Simulation, noise: &super::fit::NoiseMap, opts: &FitOptions, starts: &[Scope]) -> Result<(FitResult, Vec<FitParam>)> {
+    let params = uncertain_params(model, None)?;
+    let scope = model.parameters(&Scope::new())?;
+    let obj = Objective { model, registry, base: Scope::new(), exps, sim, noise: noise.clone() };
+    let mut start: Vec<f64> = params.iter().map(|p| scope[&p.name]).collect();
+    if !starts.is_empty() {
+        let sets: Vec<Vec<f64>> = starts.iter().map(|s| params.iter().zip(&start).map(|(p, v)| s.get(&p.name).copied().unwrap_or(*v)).collect()).collect();
+        let best = sets
+            .par_iter()
+            .map(|v| obj.chi2_at(&params, v))
+            .collect::<Vec<_>>()
+            .into_iter()
+            .enumerate()
+            .filter_map(|(i, c)| c.map(|c| (i, c)))
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        if let Some((i, _)) = best {
+            start = sets[i].clone();
+        }
+    }
+    let res = fit(&obj, &params, &start, opts, &|_, _| {})?;
+    Ok((res, params))
+}
+
+/// Runs the whole diagnosis. `progress` receives short status lines.
+pub fn diagnose(model: &Model, registry: &Registry, catalog: &[Effect], exps: &[Experiment], sim: &Simulation, opts: &DiagnoseOptions, progress: &(dyn Fn(&str) + Sync)) -> Result<Diagnosis> {
+    if exps.is_empty() {
+        return Err(Error::Usage("diagnose needs measurements".into()));
+    }
+    let channels: Vec<String> = model.diagram.outports.iter().map(|o| o.name.clone()).collect();
+    let noise = noise_map(exps, &channels);
+    let n_params_base = uncertain_params(model, None)?.len();
+    progress("baseline");
+    let nominal = Objective { model, registry, base: Scope::new(), exps, sim, noise: noise.clone() };
+    let base_cmp = nominal.comparison(&[], &[])?;
+    let baseline = Stage { error: base_cmp.error, chi2: base_cmp.chi2, params: IndexMap::new(), comparison: Some(base_cmp) };
+    progress("calibrating the uncertain parameters");
+    let (cal, _) = fit_model(model, registry, exps, sim, &noise, &opts.fit, &[])?;
+    let calibrated = stage(&cal);
+    let n = cal.n_residuals;
+    let cal_diagram = with_values(&model.diagram, &cal);
+    let cal_model = Model { diagram: cal_diagram.clone(), source: model.source.clone() };
+
+    let mut jobs: Vec<(Effect, String)> = Vec::new();
+    for e in catalog {
+        if !opts.only.is_empty() && !opts.only.iter().any(|o| o == e.id) {
+            continue;
+        }
+        for b in e.targets(&cal_diagram) {
+            jobs.push((*e, b));
+        }
+    }
+    progress(&format!("fitting {} candidates", jobs.len()));
+    let penalty = (n as f64).ln();
+    let mut candidates: Vec<Candidate> = jobs
+        .par_iter()
+        .filter_map(|(e, b)| {
+            let d = e.apply(&cal_diagram, b).ok()?;
+            let m = Model { diagram: d, source: model.source.clone() };
+            let names = e.param_names(b);
+            let starts: Vec<Scope> = e.starts.iter().map(|s| names.iter().cloned().zip(s.iter().copied()).collect()).collect();
+            let (res, _) = fit_model(&m, registry, exps, sim, &noise, &opts.fit, &starts).ok()?;
+            progress(&format!("  {} on {b}: chi2/N {:.3}", e.id, res.chi2_after / n as f64));
+            let k = e.params.len() as f64;
+            let st = stage(&res);
+            Some(Candidate {
+                effect: e.id.to_string(),
+                block: b.clone(),
+                error: st.error,
+                chi2: st.chi2,
+                params: st.params.into_iter().filter(|(p, _)| names.contains(p)).collect(),
+                bic_gain: calibrated.chi2 - res.chi2_after - k * penalty,
+                cv_gain: None,
+                significant: false,
+                evidence: String::new(),
+                diagram: with_values(&m.diagram, &res),
+                comparison: res.after,
+            })
+        })
+        .collect();
+    candidates.sort_by(|a, b| b.bic_gain.total_cmp(&a.bic_gain));
+
+    // Cross-validate the leading candidates with a positive penalised gain.
+    let folds = fold_split(exps);
+    if folds.is_some() {
+        progress("cross-validating the leading candidates");
+    }
+    if let Some((fa, fb)) = &folds {
+        let base_test = cross_chi2(&cal_model, registry, exps, fa, fb, sim, &noise, &opts.fit)?;
+        let lead: Vec<usize> = (0..candidates.len()).filter(|&i| candidates[i].bic_gain > 0.0).take(opts.cross_validate).collect();
+        let gains: Vec<(usize, Option<f64>)> = lead
+            .par_iter()
+            .map(|&i| {
+                let m = Model { diagram: candidates[i].diagram.clone(), source: model.source.clone() };
+                let k = catalog.iter().find(|e| e.id == candidates[i].effect).map(|e| e.params.len()).unwrap_or(1) as f64;
+                let test = cross_chi2(&m, registry, exps, fa, fb, sim, &noise, &opts.fit).ok();
+                (i, test.map(|t| base_test - t - k * penalty * 0.5))
+            })
+            .collect();
+        for (i, g) in gains {
+            candidates[i].cv_gain = g;
+        }
+    }
+    for c in &mut candidates {
+        c.significant = c.bic_gain > 0.0 && c.cv_gain.map(|g| g > 0.0).unwrap_or(folds.is_none());
+        c.evidence = evidence(c, &calibrated);
+    }
+    candidates.sort_by(|a, b| (b.significant, b.bic_gain).partial_cmp(&(a.significant, a.bic_gain)).unwrap_or(std::cmp::Ordering::Equal));
+    let verdict = candidates.first().filter(|c| c.significant).map(|c| c.effect.clone()).unwrap_or_else(|| "none".into());
+    let _ = n_params_base;
+    Ok(Diagnosis { baseline, calibrated, candidates, verdict, n_residuals: n, calibrated_diagram: cal_diagram })
+}
+
+/// Two folds of experiments, alternating in file order; None with fewer than two.
+fn fold_split(exps: &[Experiment]) -> Option<(Vec<usize>, Vec<usize>)> {
+    if exps.len() < 2 {
+        return None;
+    }
+    let a: Vec<usize> = (0..exps.len()).step_by(2).collect();
+    let b: Vec<usize> = (1..exps.len()).step_by(2).collect();
+    Some((a, b))
+}
+
+/// Held-out chi-square: fit on one fold, test on the other, both ways.
+#[allow(clippy::too_many_arguments)]
+fn cross_chi2(model: &Model, registry: &Registry, exps: &[Experiment], fa: &[usize], fb: &[usize], sim: &Simulation, noise: &super::fit::NoiseMap, opts: &FitOptions) -> Result<f64> {
+    let pick = |idx: &[usize]| -> Vec<Experiment> { idx.iter().map(|&i| exps[i].clone()).collect() };
+    let (ea, eb) = (pick(fa), pick(fb));
+    let mut total = 0.0;
+    for (train, test) in [(&ea, &eb), (&eb, &ea)] {
+        let (res, params) = fit_model(model, registry, train, sim, noise, opts, &[])?;
+        let obj = Objective { model, registry, base: Scope::new(), exps: test, sim, noise: noise.clone() };
+        total += obj.chi2_at(&params, &res.values).ok_or_else(|| Error::Usage("held-out simulation failed".into()))?;
+    }
+    Ok(total)
+}
+
+/// Which experiments and channels the candidate repairs, with its parameters.
+fn evidence(c: &Candidate, calibrated: &Stage) -> String {
+    let (Some(after), Some(before)) = (&c.comparison, &calibrated.comparison) else { return String::new() };
+    let mut fixes: Vec<(f64, String)> = Vec::new();
+    for (ea, eb) in after.experiments.iter().zip(&before.experiments) {
+        for (ca, cb) in ea.channels.iter().zip(&eb.channels) {
+            if cb.chi2 > 0.0 && ca.chi2 < 0.7 * cb.chi2 && cb.chi2 / cb.n.max(1) as f64 > 1.5 {
+                fixes.push((cb.chi2 - ca.chi2, format!("{} {} ({:.3} % -> {:.3} %)", ea.name, ca.channel, 100.0 * cb.nrmse, 100.0 * ca.nrmse)));
+            }
+        }
+    }
+    fixes.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let repairs = if fixes.is_empty() { "repairs no channel clearly".to_string() } else { format!("repairs {}", fixes.iter().take(4).map(|f| f.1.as_str()).collect::<Vec<_>>().join(", ")) };
+    let params: Vec<String> = c.params.iter().map(|(k, (v, s))| format!("{k} = {v:.4e} +- {s:.2e}")).collect();
+    format!("{repairs}; {}", params.join(", "))
+}
