@@ -191,11 +191,14 @@ pub fn run_compiled(
         )));
     }
     let mut inputs = inputs_from_table(compiled, table);
+    let mut breakpoints: Vec<f64> = inputs.series.iter().flatten().flat_map(|s| s.kinks()).collect();
+    breakpoints.sort_by(f64::total_cmp);
+    breakpoints.dedup();
     let spec = RunSpec {
         t_start: t[0],
         t_end: t[t.len() - 1],
         output_times: Some(t.clone()),
-        breakpoints: t.clone(),
+        breakpoints,
         probes: probes.to_vec(),
     };
     simulate(compiled, sim, &mut inputs, &spec, progress)

@@ -5,7 +5,7 @@ use crate::compiled::{Compiled, OutSignal};
 use crate::diagram::Simulation;
 use crate::error::{Error, SimError};
 use crate::solver::{self, OdeSystem, Tolerances};
-use crate::trace::Trace;
+use crate::trace::{RunStats, Trace};
 
 /// A sampled input signal, read by linear interpolation and held beyond its ends.
 #[derive(Clone, Debug)]
@@ -47,6 +47,20 @@ impl Series {
     }
 }
 
+impl Series {
+    /// Times where the slope changes by more than a third of the series' largest slope:
+    /// steps and ramp corners, where a solver should stop. Smooth sampled signals (sines,
+    /// chirps) have none.
+    pub fn kinks(&self) -> Vec<f64> {
+        let slopes: Vec<f64> = self.t.windows(2).zip(self.v.windows(2)).map(|(t, v)| (v[1] - v[0]) / (t[1] - t[0])).collect();
+        let max = slopes.iter().fold(0.0f64, |m, s| m.max(s.abs()));
+        if max == 0.0 {
+            return Vec::new();
+        }
+        (1..slopes.len()).filter(|&k| (slopes[k] - slopes[k - 1]).abs() > max / 3.0).map(|k| self.t[k]).collect()
+    }
+}
+
 /// What drives the root inports: a series per inport, or `None` for its default.
 #[derive(Clone, Debug, Default)]
 pub struct Inputs {
@@ -78,6 +92,7 @@ pub struct RunSpec {
 struct System<'a> {
     model: &'a mut Compiled,
     inputs: &'a mut Inputs,
+    rhs_evals: usize,
 }
 
 impl System<'_> {
@@ -102,6 +117,7 @@ impl OdeSystem for System<'_> {
     }
     #[inline]
     fn rhs(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), SimError> {
+        self.rhs_evals += 1;
         self.set_inputs(t);
         self.model.derivatives(t, x, dx)
     }
@@ -201,6 +217,7 @@ pub fn simulate(
         names: channels.iter().map(|c| c.name.clone()).collect(),
         quantities: channels.iter().map(|c| c.quantity).collect(),
         values: vec![Vec::with_capacity(out_times.len()); channels.len()],
+        stats: RunStats::default(),
     };
     let mut breaks: Vec<f64> = spec
         .breakpoints
@@ -226,10 +243,15 @@ pub fn simulate(
         vec![0.0; n],
     );
     let every_step = model.has_every_step();
+    // Variable-step solvers do not stop at output times: outputs come from cubic Hermite
+    // interpolation of the states between accepted steps.
+    let interpolate = stepper.adaptive();
+    let mut f_valid = false;
 
     let mut x = model.initial_state();
     let mut t = spec.t_start;
-    let mut sys = System { model, inputs };
+    let mut sys = System { model, inputs, rhs_evals: 0 };
+    let mut stats = RunStats::default();
     let (mut oi, mut bi) = (0usize, 0usize);
     sys.outputs_at(t, &x)?;
     let mut last_report = t;
@@ -250,6 +272,7 @@ pub fn simulate(
             sys.set_inputs(t);
             sys.model.sample_hit(t, &mut x, &hits).map_err(Error::Sim)?;
             stepper.reset();
+            f_valid = false;
         }
         if n_g > 0 {
             sys.outputs_at(t, &x)?;
@@ -277,7 +300,7 @@ pub fn simulate(
             bi += 1;
         }
         let mut target = spec.t_end;
-        if oi < out_times.len() {
+        if oi < out_times.len() && !interpolate {
             target = target.min(out_times[oi]);
         }
         if bi < breaks.len() {
@@ -297,49 +320,79 @@ pub fn simulate(
         } else {
             target
         };
+        stats.steps += 1;
+        let mut crossed = false;
         if n_g > 0 {
             sys.outputs_at(t, &x)?;
             sys.model.zero_crossings(t, &x, &mut g1);
-            let crossed = (0..n_g).any(|k| (g0[k] < 0.0) != (g1[k] < 0.0));
-            if crossed {
+            crossed = (0..n_g).any(|k| (g0[k] < 0.0) != (g1[k] < 0.0));
+        }
+        if crossed || interpolate {
+            if !f_valid {
                 sys.rhs(t_prev, &x_prev, &mut f0)?;
-                sys.rhs(t, &x, &mut f1)?;
-                x1.copy_from_slice(&x);
-                // Illinois-safe bisection on the earliest crossing
-                let (mut a, mut b) = (t_prev, t);
-                for _ in 0..60 {
-                    let m = 0.5 * (a + b);
-                    hermite(t_prev, &x_prev, &f0, t, &x1, &f1, m, &mut xm);
-                    sys.outputs_at(m, &xm)?;
-                    sys.model.zero_crossings(m, &xm, &mut gm);
-                    if (0..n_g).any(|k| (g0[k] < 0.0) != (gm[k] < 0.0)) {
-                        b = m;
-                    } else {
-                        a = m;
-                    }
-                    if b - a <= 1e-12 * b.abs().max(1e-3) {
-                        break;
-                    }
-                }
-                hermite(t_prev, &x_prev, &f0, t, &x1, &f1, b, &mut x);
-                t = b;
-                sys.outputs_at(t, &x)?;
-                sys.model.zero_crossings(t, &x, &mut gm);
-                for k in 0..n_g {
-                    if (g0[k] < 0.0) != (gm[k] < 0.0) {
-                        sys.model.handle_crossing(k, t, &mut x);
-                    }
-                }
-                stepper.reset();
-                sys.outputs_at(t, &x)?;
             }
+            sys.rhs(t, &x, &mut f1)?;
+            x1.copy_from_slice(&x);
+        }
+        let mut t_event = t;
+        if crossed {
+            // Bisection on the interpolated states for the earliest sign change.
+            let (mut a, mut b) = (t_prev, t);
+            for _ in 0..60 {
+                let m = 0.5 * (a + b);
+                hermite(t_prev, &x_prev, &f0, t, &x1, &f1, m, &mut xm);
+                sys.outputs_at(m, &xm)?;
+                sys.model.zero_crossings(m, &xm, &mut gm);
+                if (0..n_g).any(|k| (g0[k] < 0.0) != (gm[k] < 0.0)) {
+                    b = m;
+                } else {
+                    a = m;
+                }
+                if b - a <= 1e-12 * b.abs().max(1e-3) {
+                    break;
+                }
+            }
+            t_event = b;
+        }
+        if interpolate {
+            while oi < out_times.len() && out_times[oi] <= t_event && out_times[oi] > t_prev {
+                let to = out_times[oi];
+                hermite(t_prev, &x_prev, &f0, t, &x1, &f1, to, &mut xm);
+                sys.outputs_at(to, &xm)?;
+                trace.time.push(to);
+                for (c, ch) in channels.iter().enumerate() {
+                    trace.values[c].push(sys.model.signal(ch.slot));
+                }
+                oi += 1;
+            }
+        }
+        if crossed {
+            hermite(t_prev, &x_prev, &f0, t, &x1, &f1, t_event, &mut x);
+            t = t_event;
+            sys.outputs_at(t, &x)?;
+            sys.model.zero_crossings(t, &x, &mut gm);
+            for k in 0..n_g {
+                if (g0[k] < 0.0) != (gm[k] < 0.0) {
+                    sys.model.handle_crossing(k, t, &mut x);
+                }
+            }
+            stepper.reset();
+            stats.events += 1;
+            sys.outputs_at(t, &x)?;
+            f_valid = false;
+        } else {
+            std::mem::swap(&mut f0, &mut f1);
+            f_valid = interpolate;
         }
         if every_step {
             sys.outputs_at(t, &x)?;
             sys.model.step_accepted(t, &mut x);
+            f_valid = false;
         }
     }
     progress(1.0);
+    stats.rhs_evals = sys.rhs_evals;
+    trace.stats = stats;
     Ok(trace)
 }
 

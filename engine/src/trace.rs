@@ -10,6 +10,19 @@ pub struct Trace {
     pub quantities: Vec<Quantity>,
     /// One vector per channel, aligned with `time`.
     pub values: Vec<Vec<f64>>,
+    /// What the run cost.
+    pub stats: RunStats,
+}
+
+/// Work done by one simulation.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RunStats {
+    /// Accepted solver steps.
+    pub steps: usize,
+    /// Evaluations of the derivatives (including Jacobian columns).
+    pub rhs_evals: usize,
+    /// Located zero-crossing events.
+    pub events: usize,
 }
 
 impl Trace {

@@ -28,11 +28,12 @@ pub fn diagnose(a: &DiagnoseArgs) -> Result<()> {
     let opts = DiagnoseOptions { only: a.only.clone(), ..DiagnoseOptions::default() };
     let bar = super::common::progress_bar("diagnosing");
     let bar_lock = Mutex::new(bar);
+    let started = std::time::Instant::now();
     let progress = |msg: &str| {
         if let Ok(b) = bar_lock.lock() {
             match b.as_ref() {
                 Some(b) => b.set_message(msg.trim().to_string()),
-                None => eprintln!("{msg}"),
+                None => eprintln!("[{:6.1} s] {msg}", started.elapsed().as_secs_f64()),
             }
         }
     };
@@ -110,7 +111,7 @@ pub fn apply(a: &ApplyArgs) -> Result<()> {
     let new_model = Model { diagram: d, source: model.source.clone() };
     let names = e.param_names(&block);
     let starts: Vec<servoscope_engine::expr::Scope> = e.starts.iter().map(|s| names.iter().cloned().zip(s.iter().copied()).collect()).collect();
-    let (res, params) = fit_model(&new_model, &reg, &exps, &sim, &noise, &DiagnoseOptions::default().fit, &starts)?;
+    let (res, params) = fit_model(&new_model, &reg, &exps, &sim, &noise, &DiagnoseOptions::default().fit, &starts, None)?;
     for (i, p) in params.iter().enumerate() {
         println!("    {:<16} {:.5e} +- {:.2e}", p.name, res.values[i], res.std[i]);
     }

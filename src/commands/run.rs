@@ -46,6 +46,10 @@ pub fn run(a: &RunArgs) -> Result<()> {
     if let Some(b) = bar {
         b.finish_and_clear();
     }
+    if std::env::var_os("SERVOSCOPE_STATS").is_some() {
+        let st = trace.stats;
+        eprintln!("steps {} rhs {} events {}", st.steps, st.rhs_evals, st.events);
+    }
     write_trace(&trace, a.out.as_deref())
 }
 

@@ -49,9 +49,9 @@ pub fn reynolds_flow(q_turb: f64, c_re: f64, re_t: f64) -> f64 {
         if !(next > lo && next < hi) {
             next = 0.5 * (lo + hi);
         }
-        let done = (next - r).abs() <= 1e-15 * r.max(1e-300);
+        let done = (next - r).abs() <= 1e-13 * r.max(1e-300);
         r = next;
-        if done || hi - lo <= 1e-15 * hi {
+        if done || hi - lo <= 1e-13 * hi {
             break;
         }
     }

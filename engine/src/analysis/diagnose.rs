@@ -73,13 +73,15 @@ pub struct DiagnoseOptions {
     pub fit: FitOptions,
     /// How many leading candidates get cross-validated.
     pub cross_validate: usize,
+    /// How many leading candidates are refitted jointly with the uncertain parameters.
+    pub refine: usize,
     /// Restrict to these effect ids (empty: all).
     pub only: Vec<String>,
 }
 
 impl Default for DiagnoseOptions {
     fn default() -> Self {
-        DiagnoseOptions { fit: FitOptions { max_iterations: 15, tolerance: 1e-4 }, cross_validate: 3, only: Vec::new() }
+        DiagnoseOptions { fit: FitOptions { max_iterations: 10, tolerance: 1e-4, refresh: 1 }, cross_validate: 2, refine: 2, only: Vec::new() }
     }
 }
 
@@ -102,8 +104,18 @@ pub fn with_values(d: &Diagram, res: &FitResult) -> Diagram {
 /// Fits `model` (all parameters with bounds) starting from its own values; `starts`
 /// optionally gives alternative values for some parameters, the best of which seeds
 /// the local fit.
-pub fn fit_model(model: &Model, registry: &Registry, exps: &[Experiment], sim: &Simulation, noise: &super::fit::NoiseMap, opts: &FitOptions, starts: &[Scope]) -> Result<(FitResult, Vec<FitParam>)> {
-    let params = uncertain_params(model, None)?;
+#[allow(clippy::too_many_arguments)]
+pub fn fit_model(
+    model: &Model,
+    registry: &Registry,
+    exps: &[Experiment],
+    sim: &Simulation,
+    noise: &super::fit::NoiseMap,
+    opts: &FitOptions,
+    starts: &[Scope],
+    only: Option<&[String]>,
+) -> Result<(FitResult, Vec<FitParam>)> {
+    let params = uncertain_params(model, only)?;
     let scope = model.parameters(&Scope::new())?;
     let obj = Objective { model, registry, base: Scope::new(), exps, sim, noise: noise.clone() };
     let mut start: Vec<f64> = params.iter().map(|p| scope[&p.name]).collect();
@@ -130,6 +142,8 @@ pub fn diagnose(model: &Model, registry: &Registry, catalog: &[Effect], exps: &[
     if exps.is_empty() {
         return Err(Error::Usage("diagnose needs measurements".into()));
     }
+    // Fits judge errors far above the solver's; a looser tolerance halves their cost.
+    let sim = &Simulation { rtol: sim.rtol.max(1e-5), ..sim.clone() };
     let channels: Vec<String> = model.diagram.outports.iter().map(|o| o.name.clone()).collect();
     let noise = noise_map(exps, &channels);
     let n_params_base = uncertain_params(model, None)?.len();
@@ -138,7 +152,7 @@ pub fn diagnose(model: &Model, registry: &Registry, catalog: &[Effect], exps: &[
     let base_cmp = nominal.comparison(&[], &[])?;
     let baseline = Stage { error: base_cmp.error, chi2: base_cmp.chi2, params: IndexMap::new(), comparison: Some(base_cmp) };
     progress("calibrating the uncertain parameters");
-    let (cal, _) = fit_model(model, registry, exps, sim, &noise, &opts.fit, &[])?;
+    let (cal, _) = fit_model(model, registry, exps, sim, &noise, &opts.fit, &[], None)?;
     let calibrated = stage(&cal);
     let n = cal.n_residuals;
     let cal_diagram = with_values(&model.diagram, &cal);
@@ -153,8 +167,12 @@ pub fn diagnose(model: &Model, registry: &Registry, catalog: &[Effect], exps: &[
             jobs.push((*e, b));
         }
     }
-    progress(&format!("fitting {} candidates", jobs.len()));
+    progress(&format!("screening {} candidates", jobs.len()));
     let penalty = (n as f64).ln();
+    let nominal_scope = model.parameters(&Scope::new())?;
+    let base_names: Vec<String> = cal.params.iter().map(|p| p.name.clone()).collect();
+    // Screening: the effect's own parameters on the calibrated model.
+    let screen_opts = FitOptions { max_iterations: 4, tolerance: 1e-3, refresh: 1 };
     let mut candidates: Vec<Candidate> = jobs
         .par_iter()
         .filter_map(|(e, b)| {
@@ -162,25 +180,42 @@ pub fn diagnose(model: &Model, registry: &Registry, catalog: &[Effect], exps: &[
             let m = Model { diagram: d, source: model.source.clone() };
             let names = e.param_names(b);
             let starts: Vec<Scope> = e.starts.iter().map(|s| names.iter().cloned().zip(s.iter().copied()).collect()).collect();
-            let (res, _) = fit_model(&m, registry, exps, sim, &noise, &opts.fit, &starts).ok()?;
-            progress(&format!("  {} on {b}: chi2/N {:.3}", e.id, res.chi2_after / n as f64));
-            let k = e.params.len() as f64;
-            let st = stage(&res);
-            Some(Candidate {
-                effect: e.id.to_string(),
-                block: b.clone(),
-                error: st.error,
-                chi2: st.chi2,
-                params: st.params.into_iter().filter(|(p, _)| names.contains(p)).collect(),
-                bic_gain: calibrated.chi2 - res.chi2_after - k * penalty,
-                cv_gain: None,
-                significant: false,
-                evidence: String::new(),
-                diagram: with_values(&m.diagram, &res),
-                comparison: res.after,
-            })
+            let (res, _) = fit_model(&m, registry, exps, sim, &noise, &screen_opts, &starts, Some(&names)).ok()?;
+            progress(&format!("  {} on {b}: chi2/N {:.3} ({} simulations)", e.id, res.chi2_after / n as f64, res.simulations));
+            Some(candidate(e, b, &m, &res, &names, calibrated.chi2, penalty))
         })
         .collect();
+    candidates.sort_by(|a, b| b.bic_gain.total_cmp(&a.bic_gain));
+
+    // Refinement: the leading candidates fitted jointly with the uncertain parameters,
+    // from the calibrated values or the nominal ones, whichever fits better.
+    let lead: Vec<usize> = (0..candidates.len()).filter(|&i| candidates[i].bic_gain > 0.0).take(opts.refine).collect();
+    if !lead.is_empty() {
+        progress(&format!("refining {} leading candidates", lead.len()));
+    }
+    let refined: Vec<(usize, Option<Candidate>)> = lead
+        .par_iter()
+        .map(|&i| {
+            let c = &candidates[i];
+            let e = catalog.iter().find(|e| e.id == c.effect).copied();
+            let out = e.and_then(|e| {
+                let m = Model { diagram: c.diagram.clone(), source: model.source.clone() };
+                let names = e.param_names(&c.block);
+                let mut from_nominal: Scope = base_names.iter().map(|k| (k.clone(), nominal_scope[k])).collect();
+                from_nominal.extend(c.params.iter().map(|(k, v)| (k.clone(), v.0)));
+                let (res, _) = fit_model(&m, registry, exps, sim, &noise, &opts.fit, &[Scope::new(), from_nominal], None).ok()?;
+                Some(candidate(&e, &c.block, &m, &res, &names, calibrated.chi2, penalty))
+            });
+            (i, out)
+        })
+        .collect();
+    for (i, c) in refined {
+        if let Some(c) = c {
+            if c.chi2 < candidates[i].chi2 {
+                candidates[i] = c;
+            }
+        }
+    }
     candidates.sort_by(|a, b| b.bic_gain.total_cmp(&a.bic_gain));
 
     // Cross-validate the leading candidates with a positive penalised gain.
@@ -189,14 +224,15 @@ pub fn diagnose(model: &Model, registry: &Registry, catalog: &[Effect], exps: &[
         progress("cross-validating the leading candidates");
     }
     if let Some((fa, fb)) = &folds {
-        let base_test = cross_chi2(&cal_model, registry, exps, fa, fb, sim, &noise, &opts.fit)?;
+        let base_test = cross_chi2(&cal_model, registry, exps, fa, fb, sim, &noise, &FitOptions { max_iterations: 6, tolerance: 1e-3, refresh: 4 })?;
         let lead: Vec<usize> = (0..candidates.len()).filter(|&i| candidates[i].bic_gain > 0.0).take(opts.cross_validate).collect();
+        let cv_opts = FitOptions { max_iterations: 6, tolerance: 1e-3, refresh: 4 };
         let gains: Vec<(usize, Option<f64>)> = lead
             .par_iter()
             .map(|&i| {
                 let m = Model { diagram: candidates[i].diagram.clone(), source: model.source.clone() };
                 let k = catalog.iter().find(|e| e.id == candidates[i].effect).map(|e| e.params.len()).unwrap_or(1) as f64;
-                let test = cross_chi2(&m, registry, exps, fa, fb, sim, &noise, &opts.fit).ok();
+                let test = cross_chi2(&m, registry, exps, fa, fb, sim, &noise, &cv_opts).ok();
                 (i, test.map(|t| base_test - t - k * penalty * 0.5))
             })
             .collect();
@@ -212,6 +248,23 @@ pub fn diagnose(model: &Model, registry: &Registry, catalog: &[Effect], exps: &[
     let verdict = candidates.first().filter(|c| c.significant).map(|c| c.effect.clone()).unwrap_or_else(|| "none".into());
     let _ = n_params_base;
     Ok(Diagnosis { baseline, calibrated, candidates, verdict, n_residuals: n, calibrated_diagram: cal_diagram })
+}
+
+fn candidate(e: &Effect, block: &str, m: &Model, res: &FitResult, names: &[String], chi2_calibrated: f64, penalty: f64) -> Candidate {
+    let st = stage(res);
+    Candidate {
+        effect: e.id.to_string(),
+        block: block.to_string(),
+        error: st.error,
+        chi2: st.chi2,
+        params: st.params.into_iter().filter(|(p, _)| names.contains(p)).collect(),
+        bic_gain: chi2_calibrated - res.chi2_after - e.params.len() as f64 * penalty,
+        cv_gain: None,
+        significant: false,
+        evidence: String::new(),
+        diagram: with_values(&m.diagram, res),
+        comparison: res.after.clone(),
+    }
 }
 
 /// Two folds of experiments, alternating in file order; None with fewer than two.
@@ -231,7 +284,7 @@ fn cross_chi2(model: &Model, registry: &Registry, exps: &[Experiment], fa: &[usi
     let (ea, eb) = (pick(fa), pick(fb));
     let mut total = 0.0;
     for (train, test) in [(&ea, &eb), (&eb, &ea)] {
-        let (res, params) = fit_model(model, registry, train, sim, noise, opts, &[])?;
+        let (res, params) = fit_model(model, registry, train, sim, noise, opts, &[], None)?;
         let obj = Objective { model, registry, base: Scope::new(), exps: test, sim, noise: noise.clone() };
         total += obj.chi2_at(&params, &res.values).ok_or_else(|| Error::Usage("held-out simulation failed".into()))?;
     }

@@ -87,6 +87,9 @@ pub struct FitOptions {
     pub max_iterations: usize,
     /// Relative decrease of chi-square below which the fit stops.
     pub tolerance: f64,
+    /// Finite-difference Jacobian every this many iterations; Broyden rank-one
+    /// updates in between (1: always finite differences).
+    pub refresh: usize,
 }
 
 impl Default for FitOptions {
@@ -94,6 +97,7 @@ impl Default for FitOptions {
         FitOptions {
             max_iterations: 25,
             tolerance: 1e-5,
+            refresh: 1,
         }
     }
 }
@@ -279,31 +283,33 @@ pub fn fit(
     let mut jtj = vec![0.0; p * p];
     let mut iterations = 0;
     let mut jac: Vec<Vec<f64>> = Vec::new();
+    let mut since_fd = usize::MAX;
     for it in 0..opts.max_iterations {
         iterations = it + 1;
         progress(it, cost);
-        // Forward-difference Jacobian, one perturbed parameter set per column.
-        let h: Vec<f64> = z
-            .iter()
-            .map(|zi| if *zi > 0.999 { -1e-4 } else { 1e-4 })
-            .collect();
-        let sets: Vec<Vec<f64>> = (0..p)
-            .map(|j| {
-                let mut zz = z.clone();
-                zz[j] += h[j];
-                to_si(&zz)
-            })
-            .collect();
-        sims += p * obj.exps.len();
-        let cols = obj.residuals_many(params, &sets);
-        jac = cols
-            .into_iter()
-            .enumerate()
-            .map(|(j, c)| match c {
-                Some(c) => c.iter().zip(&r).map(|(a, b)| (a - b) / h[j]).collect(),
-                None => vec![0.0; r.len()],
-            })
-            .collect();
+        if since_fd >= opts.refresh.max(1) {
+            // Forward-difference Jacobian, one perturbed parameter set per column.
+            let h: Vec<f64> = z.iter().map(|zi| if *zi > 0.999 { -1e-4 } else { 1e-4 }).collect();
+            let sets: Vec<Vec<f64>> = (0..p)
+                .map(|j| {
+                    let mut zz = z.clone();
+                    zz[j] += h[j];
+                    to_si(&zz)
+                })
+                .collect();
+            sims += p * obj.exps.len();
+            let cols = obj.residuals_many(params, &sets);
+            jac = cols
+                .into_iter()
+                .enumerate()
+                .map(|(j, c)| match c {
+                    Some(c) => c.iter().zip(&r).map(|(a, b)| (a - b) / h[j]).collect(),
+                    None => vec![0.0; r.len()],
+                })
+                .collect();
+            since_fd = 0;
+        }
+        let fresh = since_fd == 0;
         let mut g = vec![0.0; p];
         for a in 0..p {
             g[a] = jac[a].iter().zip(&r).map(|(x, y)| x * y).sum();
@@ -337,12 +343,17 @@ pub fn fit(
                 Some(r_new) if chi2(&r_new) < cost => {
                     let c_new = chi2(&r_new);
                     let rel = (cost - c_new) / cost.max(1e-300);
+                    broyden(&mut jac, &z, &z_new, &r, &r_new);
+                    since_fd += 1;
                     z = z_new;
                     r = r_new;
                     cost = c_new;
                     lambda = (lambda * 0.3).max(1e-7);
                     improved = true;
-                    if rel < opts.tolerance {
+                    if rel < opts.tolerance && !fresh {
+                        // judge convergence with a fresh Jacobian
+                        since_fd = usize::MAX;
+                    } else if rel < opts.tolerance {
                         return finish(
                             obj,
                             params,
@@ -362,8 +373,13 @@ pub fn fit(
                 _ => lambda *= 10.0,
             }
         }
-        if !improved {
+        if !improved && fresh {
             break;
+        }
+        if !improved {
+            // the updated Jacobian misled the step: refresh it and undo the damping
+            since_fd = usize::MAX;
+            lambda = (lambda * 1e-8).max(1e-3);
         }
     }
     finish(
@@ -379,6 +395,22 @@ pub fn fit(
         iterations,
         sims,
     )
+}
+
+/// Broyden's rank-one update of the Jacobian (columns) after a step z -> z_new.
+fn broyden(jac: &mut [Vec<f64>], z: &[f64], z_new: &[f64], r: &[f64], r_new: &[f64]) {
+    let dz: Vec<f64> = z_new.iter().zip(z).map(|(a, b)| a - b).collect();
+    let dd: f64 = dz.iter().map(|v| v * v).sum();
+    if dd == 0.0 || jac.len() != dz.len() {
+        return;
+    }
+    for k in 0..r.len() {
+        let pred: f64 = (0..dz.len()).map(|j| jac[j][k] * dz[j]).sum();
+        let u = (r_new[k] - r[k] - pred) / dd;
+        for j in 0..dz.len() {
+            jac[j][k] += u * dz[j];
+        }
+    }
 }
 
 #[allow(clippy::too_many_arguments)]
