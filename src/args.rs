@@ -16,6 +16,13 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
+    /// The whole promise on a built-in example: a model, data with a hidden effect, the
+    /// failure shown, the effect named and added, the error falling, a report.
+    Demo {
+        /// Folder for the data, models and report.
+        #[arg(long, default_value = "servoscope-demo")]
+        out: PathBuf,
+    },
     /// Validate a model and print a summary (blocks, states, loops, rates).
     Check { model: PathBuf },
     /// Simulate a model, optionally driven by measured data.

@@ -21,6 +21,7 @@ pub mod registry;
 pub mod simulate;
 pub mod solver;
 pub mod suggest;
+pub mod synth;
 pub mod trace;
 pub mod units;
 

@@ -3,6 +3,7 @@
 mod check;
 mod common;
 mod compare;
+mod demo;
 mod diagnose;
 mod fit;
 mod run;
@@ -12,6 +13,7 @@ use servoscope_engine::Result;
 
 pub fn dispatch(cli: Cli) -> Result<()> {
     match cli.command {
+        Command::Demo { out } => demo::demo(&out),
         Command::Check { model } => check::check(&model),
         Command::Run(a) => run::run(&a),
         Command::Compare(a) => compare::compare(&a),

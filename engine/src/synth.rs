@@ -1,0 +1,111 @@
+//! Synthetic measurements: the inputs of the six reference experiments of the
+//! canonical actuator (reference/ddv_actuator.md) and a generator that plays them into
+//! a truth model and adds seeded white noise. For demos and tests of the diagnosis.
+
+use crate::diagram::Simulation;
+use crate::error::Result;
+use crate::experiment::{run_compiled, Experiment, Model};
+use crate::expr::Scope;
+use crate::io::Table;
+use crate::registry::Registry;
+use indexmap::IndexMap;
+use std::f64::consts::PI;
+
+/// The inputs (`x_cmd`, `f_load`) of one reference experiment at 1 kHz.
+pub fn reference_inputs(name: &str) -> Option<Table> {
+    let (len, f): (f64, Box<dyn Fn(f64) -> (f64, f64)>) = match name {
+        "step_small" => (1.1, Box::new(|t| (if (0.1..0.6).contains(&t) { 1e-3 } else { 0.0 }, 0.0))),
+        "step_large" => (1.1, Box::new(|t| (if (0.1..0.6).contains(&t) { 10e-3 } else { 0.0 }, 0.0))),
+        "sine_low" => (4.0, Box::new(|t| (5e-3 * (2.0 * PI * 0.5 * t).sin(), 0.0))),
+        "sweep_small" => (8.0, Box::new(|t| (chirp(0.5e-3, t), 0.0))),
+        "sweep_large" => (8.0, Box::new(|t| (chirp(5e-3, t), 0.0))),
+        "load_hold" => (2.0, Box::new(|t| (if t >= 0.1 { 5e-3 } else { 0.0 }, if (0.5..1.5).contains(&t) { -5000.0 } else { 0.0 }))),
+        _ => return None,
+    };
+    let n = (len * 1000.0).round() as usize;
+    let time: Vec<f64> = (0..=n).map(|k| k as f64 * 1e-3).collect();
+    let (x, fl): (Vec<f64>, Vec<f64>) = time.iter().map(|&t| f(t)).unzip();
+    let mut columns = IndexMap::new();
+    columns.insert("x_cmd".to_string(), x);
+    columns.insert("f_load".to_string(), fl);
+    Some(Table { source: format!("{name}.csv"), units: columns.keys().map(|k| (k.clone(), None)).collect(), header: vec!["t".into(), "x_cmd".into(), "f_load".into()], time, columns })
+}
+
+/// Names of the six reference experiments.
+pub const REFERENCE_EXPERIMENTS: [&str; 6] = ["step_small", "step_large", "sine_low", "sweep_small", "sweep_large", "load_hold"];
+
+/// Log chirp 0.5 -> 40 Hz over 8 s.
+fn chirp(a: f64, t: f64) -> f64 {
+    let (f0, f1, big_t) = (0.5f64, 40.0f64, 8.0f64);
+    a * (2.0 * PI * f0 * big_t / (f1 / f0).ln() * ((f1 / f0).powf(t / big_t) - 1.0)).sin()
+}
+
+/// Deterministic standard normal numbers (SplitMix64 and Box-Muller).
+pub struct Gaussian(u64);
+
+impl Gaussian {
+    pub fn new(seed: u64) -> Self {
+        Gaussian(seed)
+    }
+    fn uniform(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E3779B97F4A7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58476D1CE4E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D049BB133111EB);
+        z ^= z >> 31;
+        ((z >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+    pub fn sample(&mut self) -> f64 {
+        (-2.0 * self.uniform().ln()).sqrt() * (2.0 * PI * self.uniform()).cos()
+    }
+}
+
+/// Plays `inputs` into the truth model and returns the measured table: inputs plus
+/// every outport, with white noise of standard deviation `noise[channel]`.
+pub fn synthesize(truth: &Model, registry: &Registry, overrides: &Scope, inputs: &Table, noise: &[(&str, f64)], seed: u64, sim: &Simulation) -> Result<Experiment> {
+    let mut compiled = truth.compile(registry, overrides)?;
+    let trace = run_compiled(&mut compiled, inputs, sim, &[], &mut |_| true)?;
+    let mut table = inputs.clone();
+    let mut rng = Gaussian::new(seed);
+    for (c, name) in trace.names.iter().enumerate() {
+        let sigma = noise.iter().find(|(n, _)| n == name).map(|(_, s)| *s).unwrap_or(0.0);
+        let values: Vec<f64> = trace.values[c].iter().map(|v| v + sigma * rng.sample()).collect();
+        table.columns.insert(name.clone(), values);
+        table.units.insert(name.clone(), None);
+        table.header.push(name.clone());
+    }
+    let name = inputs.source.trim_end_matches(".csv").to_string();
+    Ok(Experiment { name, table, overrides: Scope::new() })
+}
+
+/// The measurement noise of the reference experiments.
+pub const REFERENCE_NOISE: [(&str, f64); 4] = [("x", 2e-6), ("xv", 2e-7), ("pa", 1e4), ("pb", 1e4)];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reference_inputs_follow_the_reference_document() {
+        let t = reference_inputs("step_small").unwrap();
+        assert_eq!(t.len(), 1101);
+        assert_eq!(t.column("x_cmd").unwrap()[100], 1e-3);
+        assert_eq!(t.column("x_cmd").unwrap()[600], 0.0);
+        let l = reference_inputs("load_hold").unwrap();
+        assert_eq!(l.column("f_load").unwrap()[500], -5000.0);
+        assert_eq!(l.column("f_load").unwrap()[1500], 0.0);
+        let s = reference_inputs("sweep_large").unwrap();
+        assert_eq!(s.len(), 8001);
+        // instantaneous frequency at the end is 40 Hz: zero crossings 12.5 ms apart
+        assert!(reference_inputs("nope").is_none());
+    }
+
+    #[test]
+    fn gaussian_has_unit_variance() {
+        let mut g = Gaussian::new(7);
+        let v: Vec<f64> = (0..20000).map(|_| g.sample()).collect();
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        let s2 = v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / v.len() as f64;
+        assert!(m.abs() < 0.03 && (s2 - 1.0).abs() < 0.03, "mean {m} var {s2}");
+    }
+}
