@@ -109,6 +109,14 @@ pub fn write_model(model: &Model, input: &Path, out: &Path, values: &Scope) -> R
     servoscope_engine::load::save_diagram(&d, out)
 }
 
+/// Refuses an output path that is the input model (checked before any work).
+pub fn guard_output(input: &Path, out: &Path) -> Result<()> {
+    if same_file(input, out) {
+        return Err(Error::Usage(format!("{}: refusing to overwrite the input model; choose another -o", out.display())));
+    }
+    Ok(())
+}
+
 fn same_file(a: &Path, b: &Path) -> bool {
     match (a.canonicalize(), b.canonicalize()) {
         (Ok(x), Ok(y)) => x == y,

@@ -89,6 +89,7 @@ pub fn print_diagnosis(d: &Diagnosis) {
 
 pub fn apply(a: &ApplyArgs) -> Result<()> {
     let model = load_model(&a.model)?;
+    super::common::guard_output(&a.model, &a.out)?;
     let e = effect(&a.effect).ok_or_else(|| {
         let ids: Vec<&str> = catalog().iter().map(|e| e.id).collect();
         Error::Usage(format!("unknown effect '{}'{} (effects: {})", a.effect, servoscope_engine::suggest::did_you_mean(&a.effect, ids.iter().copied()), ids.join(", ")))

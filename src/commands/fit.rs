@@ -11,6 +11,9 @@ use servoscope_engine::{Error, Result};
 
 pub fn fit(a: &FitArgs) -> Result<()> {
     let model = load_model(&a.model)?;
+    if let Some(out) = &a.out {
+        super::common::guard_output(&a.model, out)?;
+    }
     let exps = experiments(&a.data)?;
     require_data(&exps, "fit")?;
     let names = (!a.params.is_empty()).then_some(a.params.as_slice());

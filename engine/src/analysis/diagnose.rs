@@ -70,6 +70,9 @@ impl Diagnosis {
 /// Settings of a diagnosis.
 #[derive(Clone, Debug)]
 pub struct DiagnoseOptions {
+    /// The baseline calibration (run to convergence: candidates are judged against it).
+    pub calibrate: FitOptions,
+    /// The joint refits of the leading candidates.
     pub fit: FitOptions,
     /// How many leading candidates get cross-validated.
     pub cross_validate: usize,
@@ -81,7 +84,7 @@ pub struct DiagnoseOptions {
 
 impl Default for DiagnoseOptions {
     fn default() -> Self {
-        DiagnoseOptions { fit: FitOptions { max_iterations: 10, tolerance: 1e-4, refresh: 1 }, cross_validate: 2, refine: 2, only: Vec::new() }
+        DiagnoseOptions { calibrate: FitOptions::default(), fit: FitOptions { max_iterations: 10, tolerance: 1e-4, refresh: 1 }, cross_validate: 2, refine: 2, only: Vec::new() }
     }
 }
 
@@ -152,7 +155,7 @@ pub fn diagnose(model: &Model, registry: &Registry, catalog: &[Effect], exps: &[
     let base_cmp = nominal.comparison(&[], &[])?;
     let baseline = Stage { error: base_cmp.error, chi2: base_cmp.chi2, params: IndexMap::new(), comparison: Some(base_cmp) };
     progress("calibrating the uncertain parameters");
-    let (cal, _) = fit_model(model, registry, exps, sim, &noise, &opts.fit, &[], None)?;
+    let (cal, _) = fit_model(model, registry, exps, sim, &noise, &opts.calibrate, &[], None)?;
     let calibrated = stage(&cal);
     let n = cal.n_residuals;
     let cal_diagram = with_values(&model.diagram, &cal);
