@@ -1,0 +1,571 @@
+//! The editor's state: open documents, panels, the run in progress, the measurement
+//! and the file services. [`App::ui`] draws one frame; it works in a real window and
+//! in the kittest harness alike.
+
+use crate::canvas::{Action, Canvas};
+use crate::diagnose::{self, DiagnosePanel, Diagnoser};
+use crate::document::Document;
+use crate::edit::{self, Clip};
+use crate::files::{self, Autosave, Recent, Recovery};
+use crate::inspector::Inspector;
+use crate::measure::{MeasureDialog, Measurement};
+use crate::palette::Palette;
+use crate::ports::{self, Interfaces};
+use crate::runner::{Poll, RunRequest, Runner};
+use crate::scopes::{Run, Scopes};
+use crate::tuning::{self, Debounce};
+use egui::{Key, Modifiers, Ui};
+use servoscope_engine::Registry;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// An open document with what the engine said about its current revision.
+pub struct Tab {
+    pub doc: Document,
+    pub id: u64,
+    pub interfaces: Interfaces,
+    /// The compile result of the current revision.
+    pub check: Result<(), String>,
+    checked: Option<u64>,
+    autosaved: u64,
+}
+
+impl Tab {
+    fn new(doc: Document, id: u64) -> Self {
+        Tab {
+            doc,
+            id,
+            interfaces: Interfaces::default(),
+            check: Ok(()),
+            checked: None,
+            autosaved: 0,
+        }
+    }
+
+    /// Rebuilds interfaces and the compile check when the diagram changed.
+    fn refresh(&mut self, registry: &Registry) {
+        if self.checked == Some(self.doc.revision) {
+            return;
+        }
+        self.checked = Some(self.doc.revision);
+        let path = self.doc.path.as_deref();
+        self.interfaces = Interfaces::of(registry, &self.doc.diagram, path.and_then(Path::parent));
+        self.check = ports::check(registry, &self.doc.diagram, path);
+    }
+}
+
+/// The right-hand panel's pages.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Page {
+    Inspector,
+    Tuning,
+    Measurement,
+    Diagnose,
+}
+
+/// A one-line message for the status bar.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Status {
+    pub text: String,
+    pub error: bool,
+}
+
+/// The whole editor.
+pub struct App {
+    pub registry: Registry,
+    pub tabs: Vec<Tab>,
+    pub active: usize,
+    next_id: u64,
+    canvas: Canvas,
+    palette: Palette,
+    inspector: Inspector,
+    pub scopes: Scopes,
+    pub runner: Option<Runner>,
+    runs: usize,
+    pub measurement: Option<Measurement>,
+    pub measure_dialog: MeasureDialog,
+    pub diagnose: DiagnosePanel,
+    pub diagnoser: Box<dyn Diagnoser>,
+    pub live_tuning: bool,
+    debounce: Debounce,
+    pub status: Option<Status>,
+    clip: Clip,
+    pastes: usize,
+    pub selected: Vec<String>,
+    /// The block the inspector shows.
+    pub inspected: Option<String>,
+    pub page: Page,
+    pub config: PathBuf,
+    pub recent: Recent,
+    autosave: Autosave,
+    pub recoveries: Vec<Recovery>,
+    /// The path typed into the Open / Save as dialogs, when one is shown.
+    pub open_dialog: Option<String>,
+    pub save_dialog: Option<String>,
+}
+
+impl App {
+    /// A new editor using `config` for recent files and recovery files.
+    pub fn new(registry: Registry, config: PathBuf) -> Self {
+        App {
+            registry,
+            tabs: Vec::new(),
+            active: 0,
+            next_id: 1,
+            canvas: Canvas::default(),
+            palette: Palette::default(),
+            inspector: Inspector::default(),
+            scopes: Scopes::default(),
+            runner: None,
+            runs: 0,
+            measurement: None,
+            measure_dialog: MeasureDialog::default(),
+            diagnose: DiagnosePanel::default(),
+            diagnoser: Box::new(diagnose::Unavailable),
+            live_tuning: true,
+            debounce: Debounce::new(Duration::from_millis(250)),
+            status: None,
+            clip: Clip::default(),
+            pastes: 0,
+            selected: Vec::new(),
+            inspected: None,
+            page: Page::Inspector,
+            recent: Recent::load(&config),
+            recoveries: files::list_recoveries(&config),
+            config,
+            autosave: Autosave::new(Duration::from_secs(30)),
+            open_dialog: None,
+            save_dialog: None,
+        }
+    }
+
+    pub fn set_autosave_interval(&mut self, interval: Duration) {
+        self.autosave = Autosave::new(interval);
+    }
+
+    pub fn info(&mut self, text: impl Into<String>) {
+        self.status = Some(Status {
+            text: text.into(),
+            error: false,
+        });
+    }
+
+    pub fn error(&mut self, text: impl Into<String>) {
+        self.status = Some(Status {
+            text: text.into(),
+            error: true,
+        });
+    }
+
+    /// Adds a document as a new tab and shows it.
+    pub fn add_document(&mut self, doc: Document) {
+        self.tabs.push(Tab::new(doc, self.next_id));
+        self.next_id += 1;
+        self.active = self.tabs.len() - 1;
+        self.selected.clear();
+    }
+
+    /// Opens a model file (errors go to the status bar).
+    pub fn open_path(&mut self, path: &Path) {
+        match Document::open(path) {
+            Ok(doc) => {
+                self.recent.push(&self.config, path);
+                self.info(format!("opened {}", path.display()));
+                self.add_document(doc);
+            }
+            Err(e) => self.error(e),
+        }
+    }
+
+    pub fn tab(&self) -> Option<&Tab> {
+        self.tabs.get(self.active)
+    }
+
+    pub fn doc(&self) -> Option<&Document> {
+        self.tab().map(|t| &t.doc)
+    }
+
+    pub fn doc_mut(&mut self) -> Option<&mut Document> {
+        self.tabs.get_mut(self.active).map(|t| &mut t.doc)
+    }
+
+    /// Saves the active document to its file (or asks for one).
+    pub fn save(&mut self) {
+        let Some(tab) = self.tabs.get_mut(self.active) else {
+            return;
+        };
+        if tab.doc.path.is_none() {
+            self.save_dialog = Some(String::new());
+            return;
+        }
+        match tab.doc.save() {
+            Ok(()) => {
+                let _ = std::fs::remove_file(files::recovery_path(&self.config, tab.id));
+                let p = tab.doc.path.clone().unwrap_or_default();
+                self.recent.push(&self.config, &p);
+                self.info(format!("saved {}", p.display()));
+            }
+            Err(e) => self.error(e),
+        }
+    }
+
+    /// Saves the active document as `path`.
+    pub fn save_as(&mut self, path: &Path) {
+        if let Some(doc) = self.doc_mut() {
+            doc.path = Some(path.to_path_buf());
+            self.save();
+        }
+    }
+
+    /// Starts a run of the active document (cancelling one in progress).
+    pub fn start_run(&mut self, ctx: &egui::Context) {
+        let Some(tab) = self.tabs.get(self.active) else {
+            return;
+        };
+        if let Some(r) = self.runner.take() {
+            r.cancel();
+        }
+        self.runs += 1;
+        let req = RunRequest {
+            label: format!("run {}", self.runs),
+            diagram: tab.doc.diagram.clone(),
+            path: tab.doc.path.clone(),
+            table: self
+                .measurement
+                .as_ref()
+                .map(|m| Arc::new(m.experiment.table.clone())),
+            probes: Vec::new(),
+        };
+        let ctx = ctx.clone();
+        self.runner = Some(Runner::start(req, self.registry.clone(), move || {
+            ctx.request_repaint()
+        }));
+    }
+
+    /// Takes a finished run into the scopes.
+    fn poll_runner(&mut self) {
+        let Some(r) = &mut self.runner else { return };
+        let Poll::Finished(result) = r.poll() else {
+            return;
+        };
+        let (label, on_data) = (r.label.clone(), r.on_data);
+        self.runner = None;
+        match result {
+            Ok(trace) => {
+                let fit = match (&self.measurement, on_data) {
+                    (Some(m), true) => Some(crate::measure::fit(m, &trace)),
+                    _ => None,
+                };
+                self.info(format!("{label}: {} samples", trace.len()));
+                self.scopes.push(Run {
+                    label,
+                    trace,
+                    visible: true,
+                    fit,
+                });
+            }
+            Err(e) => self.error(format!("{label}: {e}")),
+        }
+    }
+
+    fn apply_action(&mut self, action: Action) {
+        let Some(doc) = self.doc_mut() else { return };
+        match action {
+            Action::Connect { from, to } => doc.edit(|d| edit::connect(d, &from, &to)),
+            Action::Disconnect { from, to } => doc.edit(|d| edit::disconnect(d, &from, &to)),
+            Action::Add { kind, pos } => {
+                let name = doc.edit(|d| edit::add_block(d, &kind, pos));
+                self.info(format!("added {name}"));
+                self.inspected = Some(name);
+            }
+            Action::Delete(names) => doc.edit(|d| edit::delete_blocks(d, &names)),
+            Action::Copy(names) => self.copy(&names),
+            Action::Refused(why) => self.error(why),
+        }
+    }
+
+    /// Adds a block of `kind` next to the others.
+    pub fn add_block(&mut self, kind: &str) {
+        let Some(doc) = self.doc_mut() else {
+            self.error("open or create a model first");
+            return;
+        };
+        let n = doc.diagram.blocks.len() as f32;
+        let pos = (40.0 + 30.0 * (n % 8.0), 340.0 + 20.0 * (n % 5.0));
+        self.apply_action(Action::Add {
+            kind: kind.to_string(),
+            pos,
+        });
+    }
+
+    fn copy(&mut self, names: &[String]) {
+        if let Some(doc) = self.doc() {
+            self.clip = edit::copy_blocks(&doc.diagram, names);
+            self.pastes = 0;
+            let n = self.clip.blocks.len();
+            self.info(format!("copied {n} block(s)"));
+        }
+    }
+
+    fn paste(&mut self) {
+        if self.clip.is_empty() {
+            return;
+        }
+        self.pastes += 1;
+        let off = 30.0 * self.pastes as f32;
+        let clip = self.clip.clone();
+        if let Some(doc) = self.doc_mut() {
+            let names = doc.edit(|d| edit::paste(d, &clip, (off, off)));
+            self.info(format!("pasted {}", names.join(", ")));
+        }
+    }
+
+    fn delete_selected(&mut self) {
+        let names = std::mem::take(&mut self.selected);
+        if !names.is_empty() {
+            self.apply_action(Action::Delete(names));
+        }
+    }
+
+    pub fn undo(&mut self) {
+        if let Some(d) = self.doc_mut() {
+            d.undo();
+        }
+    }
+
+    pub fn redo(&mut self) {
+        if let Some(d) = self.doc_mut() {
+            d.redo();
+        }
+    }
+
+    fn shortcuts(&mut self, ctx: &egui::Context) {
+        if ctx.egui_wants_keyboard_input() {
+            return;
+        }
+        let cmd = Modifiers::COMMAND;
+        let shift_cmd = Modifiers::COMMAND | Modifiers::SHIFT;
+        let (copy_event, paste_event) = ctx.input(|i| {
+            (
+                i.events.iter().any(|e| matches!(e, egui::Event::Copy)),
+                i.events.iter().any(|e| matches!(e, egui::Event::Paste(_))),
+            )
+        });
+        let k = |m: Modifiers, key: Key| ctx.input_mut(|i| i.consume_key(m, key));
+        let redo = k(shift_cmd, Key::Z) | k(cmd, Key::Y);
+        let undo = k(cmd, Key::Z);
+        let copy = k(cmd, Key::C) | copy_event;
+        let cut = k(cmd, Key::X);
+        let paste = k(cmd, Key::V) | paste_event;
+        let save = k(cmd, Key::S);
+        let delete = k(Modifiers::NONE, Key::Delete) | k(Modifiers::NONE, Key::Backspace);
+        let run = k(Modifiers::NONE, Key::F5);
+        if redo {
+            self.redo();
+        } else if undo {
+            self.undo();
+        }
+        if copy || cut {
+            let sel = self.selected.clone();
+            self.copy(&sel);
+        }
+        if cut || delete {
+            self.delete_selected();
+        }
+        if paste {
+            self.paste();
+        }
+        if save {
+            self.save();
+        }
+        if run {
+            self.start_run(ctx);
+        }
+    }
+
+    /// Writes recovery files of changed documents, once per autosave interval.
+    fn autosave_tick(&mut self) {
+        if !self.autosave.due(Instant::now()) {
+            return;
+        }
+        for tab in &mut self.tabs {
+            if tab.doc.dirty && tab.autosaved != tab.doc.revision {
+                let file = files::recovery_path(&self.config, tab.id);
+                if files::write_recovery(&file, &tab.doc).is_ok() {
+                    tab.autosaved = tab.doc.revision;
+                }
+            }
+        }
+    }
+
+    /// Called when the window closes: recovery files stay only for unsaved work.
+    pub fn on_exit(&mut self) {
+        self.autosave = Autosave::new(Duration::ZERO);
+        self.autosave_tick();
+        for tab in self.tabs.iter().filter(|t| !t.doc.dirty) {
+            let _ = std::fs::remove_file(files::recovery_path(&self.config, tab.id));
+        }
+    }
+
+    /// Draws one frame.
+    pub fn ui(&mut self, ui: &mut Ui) {
+        let ctx = ui.ctx().clone();
+        self.poll_runner();
+        if let Some(tab) = self.tabs.get_mut(self.active) {
+            tab.refresh(&self.registry);
+        }
+        self.shortcuts(&ctx);
+        crate::dialogs::menu_bar(self, ui);
+        crate::dialogs::status_bar(self, ui);
+        egui::Panel::bottom("scopes")
+            .resizable(true)
+            .default_size(320.0)
+            .show(ui, |ui| self.scopes.ui(ui, self.measurement.as_ref()));
+        egui::Panel::left("palette")
+            .resizable(true)
+            .default_size(170.0)
+            .show(ui, |ui| {
+                if let Some(kind) = self.palette.ui(ui, &self.registry) {
+                    self.add_block(kind);
+                }
+            });
+        egui::Panel::right("side")
+            .resizable(true)
+            .default_size(400.0)
+            .show(ui, |ui| self.side_panel(ui));
+        egui::CentralPanel::default().show(ui, |ui| self.central(ui));
+        crate::dialogs::windows(self, &ctx);
+        if self.live_tuning && self.debounce.ready(Instant::now()) {
+            self.start_run(&ctx);
+        } else if self.debounce.is_pending() {
+            ctx.request_repaint_after(self.debounce.delay);
+        }
+        self.autosave_tick();
+    }
+
+    fn central(&mut self, ui: &mut Ui) {
+        let Some(tab) = self.tabs.get_mut(self.active) else {
+            crate::dialogs::welcome(self, ui);
+            return;
+        };
+        tab.refresh(&self.registry);
+        self.canvas.sync(
+            (tab.id, tab.doc.revision),
+            &tab.doc.diagram,
+            &tab.interfaces,
+        );
+        let highlight = tab
+            .check
+            .as_ref()
+            .err()
+            .and_then(|e| ports::offending_block(e, &tab.doc.diagram));
+        let out = self.canvas.ui(ui, &self.registry, highlight.as_deref());
+        if !out.moved.is_empty() {
+            tab.doc.edit_merged("move", |d| {
+                for (k, p) in &out.moved {
+                    edit::move_block(d, k, *p);
+                }
+            });
+            // The graph already shows the new positions: no rebuild needed.
+            self.canvas.mark_synced((tab.id, tab.doc.revision));
+        }
+        if ui.input(|i| i.pointer.any_released()) {
+            tab.doc.end_merge();
+        }
+        if out.selected != self.selected && out.selected.len() == 1 {
+            self.inspected = Some(out.selected[0].clone());
+        }
+        self.selected = out.selected;
+        for a in out.actions {
+            self.apply_action(a);
+        }
+    }
+
+    fn side_panel(&mut self, ui: &mut Ui) {
+        ui.horizontal(|ui| {
+            for (p, label) in [
+                (Page::Inspector, "Inspector"),
+                (Page::Tuning, "Tuning"),
+                (Page::Measurement, "Measurement"),
+                (Page::Diagnose, "Diagnose"),
+            ] {
+                ui.selectable_value(&mut self.page, p, label);
+            }
+        });
+        ui.separator();
+        match self.page {
+            Page::Measurement => crate::dialogs::measurement_page(self, ui),
+            Page::Diagnose => {
+                let has_data = self.measurement.is_some();
+                match self.diagnose.ui(ui, has_data) {
+                    Some(diagnose::Request::Run) => {
+                        let exps: Vec<_> = self
+                            .measurement
+                            .iter()
+                            .map(|m| m.experiment.clone())
+                            .collect();
+                        let result = self
+                            .doc()
+                            .map(|doc| self.diagnoser.diagnose(&doc.diagram, &exps));
+                        if result.is_some() {
+                            self.diagnose.result = result;
+                        }
+                    }
+                    Some(diagnose::Request::Apply(d)) => self.apply_effect(*d),
+                    None => {}
+                }
+            }
+            Page::Tuning => {
+                let Some(tab) = self.tabs.get_mut(self.active) else {
+                    return;
+                };
+                if tuning::ui(ui, &mut tab.doc, &mut self.live_tuning) {
+                    self.debounce.mark(Instant::now());
+                }
+            }
+            Page::Inspector => {
+                let Some(tab) = self.tabs.get_mut(self.active) else {
+                    ui.label("No model open.");
+                    return;
+                };
+                let err = tab.check.as_ref().err().cloned();
+                self.inspector.ui(
+                    ui,
+                    &mut tab.doc,
+                    &self.registry,
+                    &tab.interfaces,
+                    &mut self.inspected,
+                    err.as_deref(),
+                );
+            }
+        }
+    }
+
+    /// Shows a diagram proposed by diagnose in place of the open one (undoable).
+    pub fn apply_effect(&mut self, d: servoscope_engine::Diagram) {
+        match self.doc_mut() {
+            Some(doc) => doc.replace(d),
+            None => self.add_document(Document::new(d, None)),
+        }
+        self.info("effect applied (undo to go back)");
+    }
+
+    /// Loads the measurement the dialog describes.
+    pub fn load_measurement(&mut self) {
+        let path = PathBuf::from(self.measure_dialog.path.trim());
+        match crate::measure::load(&path, &self.measure_dialog.rows) {
+            Ok(m) => {
+                self.info(format!(
+                    "measurement {}: {} rows",
+                    path.display(),
+                    m.experiment.table.len()
+                ));
+                self.measurement = Some(m);
+                self.measure_dialog.open = false;
+                self.measure_dialog.error = None;
+            }
+            Err(e) => self.measure_dialog.error = Some(e),
+        }
+    }
+}

@@ -1,0 +1,268 @@
+//! Plain edits of a [`Diagram`]: add, connect, disconnect, delete, move, copy and paste.
+//! No egui here: every function is unit-testable on its own.
+
+use indexmap::IndexMap;
+use servoscope_engine::diagram::{BlockDef, Diagram, Outport, ParamValue, Wire};
+
+/// The input end of a wire: a block input (`block.port`) or a root outport (by name).
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub enum Target {
+    Input(String),
+    Outport(String),
+}
+
+fn taken(d: &Diagram, n: &str) -> bool {
+    d.blocks.contains_key(n) || d.inports.iter().any(|p| p.name == n)
+}
+
+/// A fresh name `STEM<N>` that no block or inport uses (`gain1`, `gain2`, ...); the
+/// stem is `base` without trailing digits.
+pub fn unique_name(d: &Diagram, base: &str) -> String {
+    let stem = base.trim_end_matches(|c: char| c.is_ascii_digit());
+    let stem = if stem.is_empty() { "block" } else { stem };
+    (1..)
+        .map(|i| format!("{stem}{i}"))
+        .find(|n| !taken(d, n))
+        .expect("some name is free")
+}
+
+/// Adds a block of `kind` at `pos` and returns its name.
+pub fn add_block(d: &mut Diagram, kind: &str, pos: (f32, f32)) -> String {
+    let name = unique_name(d, kind);
+    d.blocks.insert(name.clone(), BlockDef::new(kind));
+    d.layout.insert(name.clone(), pos);
+    name
+}
+
+/// Connects output `from` (`block.port` or an inport name) to `to`. An input has one
+/// source: a previous wire into `to` is replaced.
+pub fn connect(d: &mut Diagram, from: &str, to: &Target) {
+    match to {
+        Target::Outport(name) => {
+            if let Some(o) = d.outports.iter_mut().find(|o| &o.name == name) {
+                o.from = from.to_string();
+            } else {
+                d.outports.push(Outport {
+                    name: name.clone(),
+                    from: from.to_string(),
+                });
+            }
+        }
+        Target::Input(input) => {
+            detach_input(d, input);
+            match d.wires.iter_mut().find(|w| w.from == from) {
+                Some(w) => w.to.push(input.clone()),
+                None => d.wires.push(Wire {
+                    from: from.to_string(),
+                    to: vec![input.clone()],
+                }),
+            }
+        }
+    }
+}
+
+/// Removes the wire from `from` to `to`, if any.
+pub fn disconnect(d: &mut Diagram, from: &str, to: &Target) {
+    match to {
+        Target::Outport(name) => {
+            for o in d
+                .outports
+                .iter_mut()
+                .filter(|o| &o.name == name && o.from == from)
+            {
+                o.from.clear();
+            }
+        }
+        Target::Input(input) => {
+            for w in d.wires.iter_mut().filter(|w| w.from == from) {
+                w.to.retain(|t| t != input);
+            }
+            d.wires.retain(|w| !w.to.is_empty());
+        }
+    }
+}
+
+/// Removes every wire into `input`.
+pub fn detach_input(d: &mut Diagram, input: &str) {
+    for w in &mut d.wires {
+        w.to.retain(|t| t != input);
+    }
+    d.wires.retain(|w| !w.to.is_empty());
+}
+
+/// Removes every wire out of `from` (and unhooks outports that read it).
+pub fn detach_output(d: &mut Diagram, from: &str) {
+    d.wires.retain(|w| w.from != from);
+    for o in d.outports.iter_mut().filter(|o| o.from == from) {
+        o.from.clear();
+    }
+}
+
+/// The source of the wire into `input`, if any.
+pub fn source_of(d: &Diagram, input: &str) -> Option<String> {
+    d.wires
+        .iter()
+        .find(|w| w.to.iter().any(|t| t == input))
+        .map(|w| w.from.clone())
+}
+
+fn block_of(endpoint: &str) -> &str {
+    Diagram::split_port(endpoint).0
+}
+
+/// Deletes blocks with their wires and layout; outports that read them are unhooked.
+pub fn delete_blocks(d: &mut Diagram, names: &[String]) {
+    let gone = |e: &str| names.iter().any(|n| n == block_of(e) && e.contains('.'));
+    for n in names {
+        d.blocks.shift_remove(n);
+        d.layout.shift_remove(n);
+    }
+    d.wires.retain(|w| !gone(&w.from));
+    for w in &mut d.wires {
+        w.to.retain(|t| !gone(t));
+    }
+    d.wires.retain(|w| !w.to.is_empty());
+    for o in d.outports.iter_mut().filter(|o| gone(&o.from)) {
+        o.from.clear();
+    }
+}
+
+/// Moves a block (or a port node, keyed `in:NAME` / `out:NAME`) on the canvas.
+pub fn move_block(d: &mut Diagram, key: &str, pos: (f32, f32)) {
+    d.layout.insert(key.to_string(), pos);
+}
+
+/// Sets (or, with `None`, removes) one parameter of a block.
+pub fn set_block_param(d: &mut Diagram, block: &str, param: &str, value: Option<ParamValue>) {
+    if let Some(b) = d.blocks.get_mut(block) {
+        match value {
+            Some(v) => {
+                b.params.insert(param.to_string(), v);
+            }
+            None => {
+                b.params.shift_remove(param);
+            }
+        }
+    }
+}
+
+/// Blocks and the wires among them, as copied.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Clip {
+    pub blocks: IndexMap<String, BlockDef>,
+    pub layout: IndexMap<String, (f32, f32)>,
+    /// Wires whose both ends are copied blocks.
+    pub wires: Vec<Wire>,
+}
+
+impl Clip {
+    pub fn is_empty(&self) -> bool {
+        self.blocks.is_empty()
+    }
+}
+
+/// Copies the named blocks and the wires between them.
+pub fn copy_blocks(d: &Diagram, names: &[String]) -> Clip {
+    let inside = |e: &str| e.contains('.') && names.iter().any(|n| n == block_of(e));
+    let mut clip = Clip::default();
+    for n in names {
+        if let Some(b) = d.blocks.get(n) {
+            clip.blocks.insert(n.clone(), b.clone());
+            if let Some(p) = d.layout.get(n) {
+                clip.layout.insert(n.clone(), *p);
+            }
+        }
+    }
+    for w in d.wires.iter().filter(|w| inside(&w.from)) {
+        let to: Vec<String> = w.to.iter().filter(|t| inside(t)).cloned().collect();
+        if !to.is_empty() {
+            clip.wires.push(Wire {
+                from: w.from.clone(),
+                to,
+            });
+        }
+    }
+    clip
+}
+
+/// Pastes a clip, renaming blocks that clash and shifting them by `offset`; returns
+/// the new names.
+pub fn paste(d: &mut Diagram, clip: &Clip, offset: (f32, f32)) -> Vec<String> {
+    let mut renamed = IndexMap::new();
+    for (old, b) in &clip.blocks {
+        let new = if taken(d, old) {
+            unique_name(d, old)
+        } else {
+            old.clone()
+        };
+        d.blocks.insert(new.clone(), b.clone());
+        let (x, y) = clip.layout.get(old).copied().unwrap_or((0.0, 0.0));
+        d.layout.insert(new.clone(), (x + offset.0, y + offset.1));
+        renamed.insert(old.clone(), new);
+    }
+    let rename = |e: &str| {
+        let (b, p) = Diagram::split_port(e);
+        format!("{}.{}", renamed[b], p.unwrap_or_default())
+    };
+    for w in &clip.wires {
+        for t in &w.to {
+            connect(d, &rename(&w.from), &Target::Input(rename(t)));
+        }
+    }
+    renamed.into_values().collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn two_gains() -> Diagram {
+        let mut d = Diagram::default();
+        add_block(&mut d, "gain", (0.0, 0.0));
+        add_block(&mut d, "gain", (100.0, 0.0));
+        connect(&mut d, "gain1.y", &Target::Input("gain2.u".into()));
+        d
+    }
+
+    #[test]
+    fn add_names_blocks_uniquely() {
+        let d = two_gains();
+        assert_eq!(d.blocks.keys().collect::<Vec<_>>(), ["gain1", "gain2"]);
+        assert_eq!(d.layout["gain2"], (100.0, 0.0));
+        assert_eq!(d.wires, vec![Wire::new("gain1.y", &["gain2.u"])]);
+    }
+
+    #[test]
+    fn connect_replaces_the_old_source_and_disconnect_drops_empty_wires() {
+        let mut d = two_gains();
+        connect(&mut d, "u", &Target::Input("gain2.u".into()));
+        assert_eq!(d.wires, vec![Wire::new("u", &["gain2.u"])]);
+        assert_eq!(source_of(&d, "gain2.u").as_deref(), Some("u"));
+        disconnect(&mut d, "u", &Target::Input("gain2.u".into()));
+        assert!(d.wires.is_empty());
+        connect(&mut d, "gain2.y", &Target::Outport("y".into()));
+        assert_eq!(d.outports[0].from, "gain2.y");
+    }
+
+    #[test]
+    fn delete_removes_wires_and_unhooks_outports() {
+        let mut d = two_gains();
+        connect(&mut d, "gain1.y", &Target::Outport("y".into()));
+        delete_blocks(&mut d, &["gain1".into()]);
+        assert!(!d.blocks.contains_key("gain1") && !d.layout.contains_key("gain1"));
+        assert!(d.wires.is_empty());
+        assert_eq!(d.outports[0].from, "");
+    }
+
+    #[test]
+    fn copy_paste_renames_and_keeps_inner_wires() {
+        let mut d = two_gains();
+        let clip = copy_blocks(&d, &["gain1".into(), "gain2".into()]);
+        let new = paste(&mut d, &clip, (10.0, 20.0));
+        assert_eq!(new, ["gain3", "gain4"]);
+        assert_eq!(d.layout["gain4"], (110.0, 20.0));
+        assert_eq!(source_of(&d, "gain4.u").as_deref(), Some("gain3.y"));
+        move_block(&mut d, "gain3", (5.0, 5.0));
+        assert_eq!(d.layout["gain3"], (5.0, 5.0));
+    }
+}

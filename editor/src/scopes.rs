@@ -1,0 +1,211 @@
+//! Scopes: traces of the outports (and probes), several runs overlaid, the measured
+//! data over them, residuals and the engine's fit figures.
+
+use crate::measure::Measurement;
+use egui::{Color32, Ui};
+use egui_plot::{Legend, Line, LineStyle, Plot, PlotPoints};
+use servoscope_engine::analysis::metrics::ExperimentFit;
+use servoscope_engine::Trace;
+use std::collections::BTreeSet;
+
+/// Runs kept for overlay.
+const MAX_RUNS: usize = 6;
+
+/// One finished run.
+#[derive(Clone, Debug)]
+pub struct Run {
+    pub label: String,
+    pub trace: Trace,
+    pub visible: bool,
+    /// The engine's comparison with the measurement the run was driven by.
+    pub fit: Option<ExperimentFit>,
+}
+
+/// The scope panel's state.
+#[derive(Debug, Default)]
+pub struct Scopes {
+    pub runs: Vec<Run>,
+    /// Channels shown; empty shows every channel of the latest run.
+    pub shown: BTreeSet<String>,
+    pub residuals: bool,
+}
+
+fn colour(i: usize) -> Color32 {
+    const C: [Color32; 6] = [
+        Color32::from_rgb(80, 160, 255),
+        Color32::from_rgb(255, 150, 60),
+        Color32::from_rgb(120, 210, 110),
+        Color32::from_rgb(230, 90, 200),
+        Color32::from_rgb(240, 220, 80),
+        Color32::from_rgb(160, 160, 160),
+    ];
+    C[i % C.len()]
+}
+
+fn points(t: &[f64], y: &[f64]) -> PlotPoints<'static> {
+    t.iter()
+        .zip(y)
+        .map(|(&t, &y)| [t, y])
+        .collect::<Vec<_>>()
+        .into()
+}
+
+impl Scopes {
+    /// Adds a finished run (the oldest goes when too many are kept).
+    pub fn push(&mut self, run: Run) {
+        self.runs.push(run);
+        if self.runs.len() > MAX_RUNS {
+            self.runs.remove(0);
+        }
+    }
+
+    /// Channel names of the latest run.
+    pub fn channels(&self) -> Vec<String> {
+        self.runs
+            .last()
+            .map(|r| r.trace.names.clone())
+            .unwrap_or_default()
+    }
+
+    fn visible_channels(&self) -> Vec<String> {
+        let all = self.channels();
+        if self.shown.is_empty() {
+            all
+        } else {
+            all.into_iter().filter(|c| self.shown.contains(c)).collect()
+        }
+    }
+
+    /// Shows the run list, channel toggles, fit table and the plots.
+    pub fn ui(&mut self, ui: &mut Ui, measurement: Option<&Measurement>) {
+        ui.horizontal_wrapped(|ui| {
+            ui.strong("Runs:");
+            for (i, r) in self.runs.iter_mut().enumerate() {
+                let text = egui::RichText::new(&r.label).color(colour(i));
+                ui.checkbox(&mut r.visible, text);
+            }
+            if !self.runs.is_empty() && ui.small_button("clear").clicked() {
+                self.runs.clear();
+            }
+            ui.separator();
+            ui.strong("Channels:");
+            for c in self.channels() {
+                let on = self.shown.is_empty() || self.shown.contains(&c);
+                if ui.selectable_label(on, &c).clicked() {
+                    if self.shown.is_empty() {
+                        self.shown = self.channels().into_iter().collect();
+                    }
+                    if on {
+                        self.shown.remove(&c);
+                    } else {
+                        self.shown.insert(c.clone());
+                    }
+                }
+            }
+            ui.separator();
+            ui.checkbox(&mut self.residuals, "residuals");
+        });
+        if self.runs.is_empty() {
+            ui.label("No run yet: press Run (F5).");
+            ui.allocate_space(ui.available_size());
+            return;
+        }
+        if let Some(fit) = self.runs.last().and_then(|r| r.fit.as_ref()) {
+            fit_table(ui, fit);
+        }
+        let channels = self.visible_channels();
+        let rows = channels.len() * if self.residuals { 2 } else { 1 };
+        let h = (ui.available_height() / rows.max(1) as f32 - 4.0).max(90.0);
+        egui::ScrollArea::vertical()
+            .auto_shrink(false)
+            .show(ui, |ui| {
+                for ch in &channels {
+                    self.channel_plot(ui, ch, measurement, h);
+                    if self.residuals {
+                        self.residual_plot(ui, ch, h);
+                    }
+                }
+            });
+    }
+
+    fn channel_plot(&self, ui: &mut Ui, ch: &str, m: Option<&Measurement>, h: f32) {
+        let unit = self
+            .runs
+            .last()
+            .and_then(|r| {
+                let i = r.trace.names.iter().position(|n| n == ch)?;
+                Some(r.trace.quantities[i].si_unit())
+            })
+            .unwrap_or("");
+        Plot::new(("scope", ch))
+            .height(h)
+            .legend(Legend::default())
+            .link_axis("scopes", [true, false])
+            .y_axis_label(format!("{ch} [{unit}]"))
+            .show(ui, |p| {
+                for (i, r) in self.runs.iter().enumerate().filter(|(_, r)| r.visible) {
+                    if let Some(y) = r.trace.channel(ch) {
+                        p.line(
+                            Line::new(format!("{ch} {}", r.label), points(&r.trace.time, y))
+                                .color(colour(i)),
+                        );
+                    }
+                }
+                if let Some(m) = m {
+                    let t = &m.experiment.table;
+                    if let Some(y) = t.column(ch) {
+                        p.line(
+                            Line::new(format!("{ch} measured"), points(&t.time, y))
+                                .color(Color32::WHITE)
+                                .style(LineStyle::dashed_dense()),
+                        );
+                    }
+                }
+            });
+    }
+
+    fn residual_plot(&self, ui: &mut Ui, ch: &str, h: f32) {
+        Plot::new(("residual", ch))
+            .height(h)
+            .link_axis("scopes", [true, false])
+            .y_axis_label(format!("{ch} residual"))
+            .show(ui, |p| {
+                for (i, r) in self.runs.iter().enumerate().filter(|(_, r)| r.visible) {
+                    let Some(fit) = &r.fit else { continue };
+                    if let Some(c) = fit.channels.iter().position(|c| c.channel == ch) {
+                        p.line(
+                            Line::new(
+                                format!("{ch} residual {}", r.label),
+                                points(&fit.time, &fit.residual(c)),
+                            )
+                            .color(colour(i)),
+                        );
+                    }
+                }
+            });
+    }
+}
+
+/// The engine's per-channel figures (NRMSE, max error, correlation).
+fn fit_table(ui: &mut Ui, fit: &ExperimentFit) {
+    if fit.channels.is_empty() {
+        ui.label("The measurement has no column named like an outport.");
+        return;
+    }
+    egui::Grid::new("fit").striped(true).show(ui, |ui| {
+        for h in ["channel", "NRMSE", "max error", "correlation"] {
+            ui.strong(h);
+        }
+        ui.end_row();
+        for c in &fit.channels {
+            ui.label(&c.channel);
+            ui.label(format!("{:.2} %", 100.0 * c.nrmse));
+            ui.label(format!("{:.3e} {}", c.max_error, c.quantity.si_unit()));
+            ui.label(format!("{:.4}", c.correlation));
+            ui.end_row();
+        }
+        ui.label("mean");
+        ui.label(format!("{:.2} %", 100.0 * fit.error()));
+        ui.end_row();
+    });
+}

@@ -1,0 +1,217 @@
+//! The editor driven like a user, in the kittest harness (no window, no GPU).
+
+use egui::{Key, Modifiers};
+use egui_kittest::kittest::Queryable;
+use egui_kittest::Harness;
+use servoscope_editor::diagnose::{Diagnoser, Diagnosis, Effect};
+use servoscope_editor::edit::source_of;
+use servoscope_editor::App;
+use servoscope_engine::diagram::Diagram;
+use servoscope_engine::experiment::Experiment;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+fn harness(config: &Path) -> Harness<'static, App> {
+    let app = App::new(servoscope_blocks::registry(), config.to_path_buf());
+    Harness::builder()
+        .with_size([1400.0, 900.0])
+        .with_max_steps(40)
+        .build_ui_state(|ui, app: &mut App| app.ui(ui), app)
+}
+
+/// Steps the UI until the run in progress has finished (or `limit` passes).
+fn wait_for_run(h: &mut Harness<'_, App>, limit: Duration) {
+    let t0 = Instant::now();
+    while h.state().runner.is_some() {
+        assert!(t0.elapsed() < limit, "run did not finish in {limit:?}");
+        std::thread::sleep(Duration::from_millis(20));
+        h.step();
+    }
+    h.run();
+}
+
+fn pick(h: &mut Harness<'_, App>, combo: &str, option: &str) {
+    h.get_by_label(combo).click();
+    h.run();
+    h.get_by_label(option).click();
+    h.run();
+}
+
+fn type_into(h: &mut Harness<'_, App>, field: &str, text: &str) {
+    h.get_by_label(field).focus();
+    h.run();
+    h.get_by_label(field).type_text(text);
+    h.run();
+}
+
+#[test]
+fn open_reference_model_add_connect_run_undo() {
+    let cfg = tempfile::tempdir().unwrap();
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/ddv_actuator.ron");
+    let reg = servoscope_blocks::registry();
+    let d = servoscope_engine::load::load_diagram(&model).unwrap();
+    let missing: Vec<&str> = d
+        .blocks
+        .values()
+        .map(|b| b.kind.as_str())
+        .filter(|k| reg.get(k).is_none())
+        .collect();
+    if !missing.is_empty() {
+        eprintln!("skipped: ddv_actuator needs unregistered blocks {missing:?}");
+        return;
+    }
+    let mut h = harness(cfg.path());
+    h.run();
+    h.get_by_label("ddv_actuator.ron").click();
+    h.run();
+    assert_eq!(h.state().tabs.len(), 1);
+    assert!(
+        h.state().tab().unwrap().check.is_ok(),
+        "{:?}",
+        h.state().tab().unwrap().check
+    );
+
+    // Add a step from the palette and make it a 1 mm position command.
+    h.get_by_label("step").click();
+    h.run();
+    assert!(h
+        .state()
+        .doc()
+        .unwrap()
+        .diagram
+        .blocks
+        .contains_key("step1"));
+    type_into(&mut h, "quantity", "position");
+    type_into(&mut h, "after", "0.001");
+    let step = &h.state().doc().unwrap().diagram.blocks["step1"];
+    assert_eq!(step.params["after"], 0.001.into());
+
+    // Feed the controller's reference from it.
+    pick(&mut h, "block", "controller (pid)");
+    pick(&mut h, "r (position)", "step1.y");
+    let doc = h.state().doc().unwrap();
+    assert_eq!(
+        source_of(&doc.diagram, "controller.r").as_deref(),
+        Some("step1.y")
+    );
+
+    // Run and see the piston follow.
+    h.get_by_label("▶ Run").click();
+    h.step();
+    wait_for_run(&mut h, Duration::from_secs(120));
+    let runs = &h.state().scopes.runs;
+    assert_eq!(runs.len(), 1, "status: {:?}", h.state().status);
+    let x = runs[0].trace.channel("x").unwrap();
+    assert!(
+        *x.last().unwrap() > 0.5e-3,
+        "x ends at {}",
+        x.last().unwrap()
+    );
+    assert!(
+        h.query_by_label("run 1").is_some(),
+        "the run is listed in the scopes"
+    );
+
+    // Undo the wire, redo it.
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    h.run();
+    let d = &h.state().doc().unwrap().diagram;
+    assert_eq!(source_of(d, "controller.r").as_deref(), Some("x_cmd"));
+    h.key_press_modifiers(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
+    h.run();
+    let d = &h.state().doc().unwrap().diagram;
+    assert_eq!(source_of(d, "controller.r").as_deref(), Some("step1.y"));
+}
+
+/// A stand-in for the engine's diagnose: one step and one effect (gain k = 2).
+struct Fake;
+
+impl Diagnoser for Fake {
+    fn diagnose(&self, model: &Diagram, exps: &[Experiment]) -> Result<Diagnosis, String> {
+        assert_eq!(exps.len(), 1);
+        let mut better = model.clone();
+        better.parameters["k"].value = 2.0.into();
+        Ok(Diagnosis {
+            ladder: vec![("nominal".into(), 0.3), ("k = 2".into(), 0.01)],
+            effects: vec![Effect {
+                label: "gain k = 2".into(),
+                summary: "doubles the gain".into(),
+                diagram: better,
+            }],
+        })
+    }
+}
+
+const GAIN: &str = r#"Model(
+    name: "gain",
+    parameters: {"k": (value: 1.0, bounds: (0.5, 3.0))},
+    inports: [(name: "u", quantity: signal)],
+    outports: [(name: "y", from: "g.y")],
+    blocks: {"g": (kind: "gain", params: {"k": "k"})},
+    wires: [(from: "u", to: ["g.u"])],
+    simulation: (solver: "rk4", dt: 0.01, t_end: 1.0),
+)
+"#;
+
+#[test]
+fn measurement_overlay_fit_and_diagnose_effect() {
+    let cfg = tempfile::tempdir().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("gain.ron");
+    std::fs::write(&model, GAIN).unwrap();
+    let csv = dir.path().join("bench.csv");
+    let mut text = String::from("time,u,out\n");
+    for i in 0..=50 {
+        let t = i as f64 * 0.02;
+        text += &format!("{t},{},{}\n", t, 2.0 * t);
+    }
+    std::fs::write(&csv, text).unwrap();
+
+    let mut h = harness(cfg.path());
+    h.state_mut().open_path(&model);
+    h.state_mut().diagnoser = Box::new(Fake);
+    h.run();
+
+    // Load the CSV, mapping its column "out" to the outport y.
+    h.get_by_label("Measurement").click();
+    h.run();
+    type_into(&mut h, "CSV file", &csv.display().to_string());
+    h.get_by_label("Read columns").click();
+    h.run();
+    pick(&mut h, "out", "y (outport)");
+    h.get_by_label("Load measurement").click();
+    h.run();
+    assert!(
+        h.state().measurement.is_some(),
+        "{:?}",
+        h.state().measure_dialog.error
+    );
+
+    h.get_by_label("▶ Run").click();
+    h.step();
+    wait_for_run(&mut h, Duration::from_secs(60));
+    let fit = h.state().scopes.runs[0]
+        .fit
+        .clone()
+        .expect("run on the data is compared");
+    assert_eq!(fit.channels[0].channel, "y");
+    assert!(fit.channels[0].nrmse > 0.1, "k = 1 misses the data");
+    assert!(h.query_by_label_contains("NRMSE").is_some());
+
+    // Diagnose proposes k = 2; applying it changes the model, undo restores it.
+    h.get_by_label("Diagnose").click();
+    h.run();
+    h.get_by_label("Run diagnosis").click();
+    h.run();
+    h.get_by_label("apply effect").click();
+    h.run();
+    let k = |h: &Harness<'_, App>| {
+        h.state().doc().unwrap().diagram.parameters["k"]
+            .value
+            .clone()
+    };
+    assert_eq!(k(&h), 2.0.into());
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    h.run();
+    assert_eq!(k(&h), 1.0.into());
+}
