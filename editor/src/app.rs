@@ -235,7 +235,7 @@ impl App {
                 .measurement
                 .as_ref()
                 .map(|m| Arc::new(m.experiment.table.clone())),
-            probes: Vec::new(),
+            probes: self.scopes.probes.clone(),
         };
         let ctx = ctx.clone();
         self.runner = Some(Runner::start(req, self.registry.clone(), move || {

@@ -1,4 +1,6 @@
 //! `servoscope-editor [MODEL.ron] [--csv DATA.csv] [--run]`: the desktop editor.
+//! Environment: `SERVOSCOPE_CONFIG_DIR` (recent files, recovery), `SERVOSCOPE_MODELS`
+//! (reference models), `SERVOSCOPE_AUTOSAVE_SECS` (default 30).
 
 use servoscope_editor::{files, App};
 use std::path::PathBuf;
@@ -16,6 +18,10 @@ impl eframe::App for Window {
 
 fn main() -> eframe::Result {
     let mut app = App::new(servoscope_blocks::registry(), files::config_dir());
+    let autosave = std::env::var("SERVOSCOPE_AUTOSAVE_SECS").ok();
+    if let Some(secs) = autosave.and_then(|s| s.parse::<u64>().ok()) {
+        app.set_autosave_interval(std::time::Duration::from_secs(secs.max(1)));
+    }
     let mut args = std::env::args().skip(1);
     let mut run = false;
     while let Some(a) = args.next() {

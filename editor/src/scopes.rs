@@ -28,6 +28,9 @@ pub struct Scopes {
     /// Channels shown; empty shows every channel of the latest run.
     pub shown: BTreeSet<String>,
     pub residuals: bool,
+    /// Extra signals (`block.port`) recorded by the next runs.
+    pub probes: Vec<String>,
+    probe_text: String,
 }
 
 fn colour(i: usize) -> Color32 {
@@ -104,6 +107,31 @@ impl Scopes {
             }
             ui.separator();
             ui.checkbox(&mut self.residuals, "residuals");
+            ui.separator();
+            let label = ui.label("probe").id;
+            let edit = egui::TextEdit::singleline(&mut self.probe_text)
+                .hint_text("block.port")
+                .desired_width(110.0);
+            ui.add(edit).labelled_by(label);
+            let p = self.probe_text.trim().to_string();
+            let ok = p.contains('.') && !self.probes.contains(&p);
+            if ui.add_enabled(ok, egui::Button::new("add probe")).clicked() {
+                self.probes.push(p);
+                self.probe_text.clear();
+            }
+            let mut gone = None;
+            for (i, p) in self.probes.iter().enumerate() {
+                if ui
+                    .small_button(format!("{p} ✕"))
+                    .on_hover_text("stop probing")
+                    .clicked()
+                {
+                    gone = Some(i);
+                }
+            }
+            if let Some(i) = gone {
+                self.probes.remove(i);
+            }
         });
         if self.runs.is_empty() {
             ui.label("No run yet: press Run (F5).");

@@ -215,3 +215,68 @@ fn measurement_overlay_fit_and_diagnose_effect() {
     h.run();
     assert_eq!(k(&h), 1.0.into());
 }
+
+#[test]
+fn recovery_is_offered_and_bad_files_give_one_line() {
+    let cfg = tempfile::tempdir().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("gain.ron");
+    std::fs::write(&model, GAIN).unwrap();
+
+    // A session edits a model and autosaves, then "crashes" (never calls on_exit).
+    let mut h = harness(cfg.path());
+    h.state_mut().open_path(&model);
+    h.state_mut().set_autosave_interval(Duration::ZERO);
+    h.run();
+    h.get_by_role_and_label(egui::accesskit::Role::Button, "gain")
+        .click();
+    h.run();
+    assert!(h.state().doc().unwrap().dirty);
+    drop(h);
+
+    // The next session offers the autosaved work.
+    let mut h = harness(cfg.path());
+    h.run();
+    h.get_by_label("Recover").click();
+    h.run();
+    let doc = h.state().doc().expect("recovered document");
+    assert!(doc.dirty && doc.diagram.blocks.contains_key("gain1"));
+    assert_eq!(doc.path.as_deref(), Some(model.as_path()));
+
+    // Drag a block from the palette onto the canvas.
+    let from = h
+        .get_by_role_and_label(egui::accesskit::Role::Button, "sum")
+        .rect()
+        .center();
+    let to = egui::pos2(600.0, 300.0);
+    let button = |pos, pressed| egui::Event::PointerButton {
+        pos,
+        button: egui::PointerButton::Primary,
+        pressed,
+        modifiers: Modifiers::NONE,
+    };
+    h.event(egui::Event::PointerMoved(from));
+    h.event(button(from, true));
+    h.step();
+    for k in 1..=5 {
+        h.event(egui::Event::PointerMoved(
+            from + (to - from) * (k as f32 / 5.0),
+        ));
+        h.step();
+    }
+    h.event(button(to, false));
+    h.run();
+    assert!(
+        h.state().doc().unwrap().diagram.blocks.contains_key("sum1"),
+        "{:?}",
+        h.state().status
+    );
+
+    // A broken file is one line in the status bar, not a panic.
+    let bad = dir.path().join("bad.ron");
+    std::fs::write(&bad, "Model(blocks: {").unwrap();
+    h.state_mut().open_path(&bad);
+    h.run();
+    let status = h.state().status.clone().unwrap();
+    assert!(status.error && status.text.contains("bad.ron") && !status.text.contains('\n'));
+}
