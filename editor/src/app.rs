@@ -51,7 +51,8 @@ impl Tab {
         self.checked = Some(self.doc.revision);
         let path = self.doc.path.as_deref();
         self.interfaces = Interfaces::of(registry, &self.doc.diagram, path.and_then(Path::parent));
-        self.check = ports::check(registry, &self.doc.diagram, path);
+        let source = ports::source(path, !self.doc.dirty);
+        self.check = ports::check(registry, &self.doc.diagram, &source);
     }
 }
 
@@ -103,6 +104,8 @@ pub struct App {
     /// The path typed into the Open / Save as dialogs, when one is shown.
     pub open_dialog: Option<String>,
     pub save_dialog: Option<String>,
+    /// Frames left to draw without input, so node sizes settle after a rebuild.
+    settle: u8,
 }
 
 impl App {
@@ -137,6 +140,7 @@ impl App {
             autosave: Autosave::new(Duration::from_secs(30)),
             open_dialog: None,
             save_dialog: None,
+            settle: 3,
         }
     }
 
@@ -201,6 +205,7 @@ impl App {
         }
         match tab.doc.save() {
             Ok(()) => {
+                tab.checked = None;
                 let _ = std::fs::remove_file(files::recovery_path(&self.config, tab.id));
                 let p = tab.doc.path.clone().unwrap_or_default();
                 self.recent.push(&self.config, &p);
@@ -231,6 +236,7 @@ impl App {
             label: format!("run {}", self.runs),
             diagram: tab.doc.diagram.clone(),
             path: tab.doc.path.clone(),
+            saved: !tab.doc.dirty,
             table: self
                 .measurement
                 .as_ref()
@@ -450,11 +456,14 @@ impl App {
             return;
         };
         tab.refresh(&self.registry);
-        self.canvas.sync(
-            (tab.id, tab.doc.revision),
-            &tab.doc.diagram,
-            &tab.interfaces,
-        );
+        let key = (tab.id, tab.doc.revision);
+        if self.canvas.sync(key, &tab.doc.diagram, &tab.interfaces) {
+            self.settle = 3;
+        }
+        if self.settle > 0 {
+            self.settle -= 1;
+            ui.ctx().request_repaint();
+        }
         let highlight = tab
             .check
             .as_ref()

@@ -171,10 +171,10 @@ pub struct Output {
 }
 
 impl Canvas {
-    /// Rebuilds the graph if the document `(id, revision)` changed.
-    pub fn sync(&mut self, key: (u64, u64), d: &Diagram, ifs: &Interfaces) {
+    /// Rebuilds the graph if the document `(id, revision)` changed; true if it did.
+    pub fn sync(&mut self, key: (u64, u64), d: &Diagram, ifs: &Interfaces) -> bool {
         if self.built == Some(key) {
-            return;
+            return false;
         }
         self.built = Some(key);
         self.snarl = Snarl::new();
@@ -208,7 +208,7 @@ impl Canvas {
                     quantity: Some(ip.quantity),
                 }],
             };
-            add(self, view, (min_x - 200.0, 40.0 + 80.0 * k as f32));
+            add(self, view, (min_x - 150.0, 40.0 + 80.0 * k as f32));
         }
         for (i, (name, b)) in d.blocks.iter().enumerate() {
             let ports = ifs.blocks.get(name).cloned().unwrap_or_default();
@@ -231,7 +231,7 @@ impl Canvas {
                 }],
                 outputs: Vec::new(),
             };
-            add(self, view, (max_x + 240.0, 40.0 + 70.0 * k as f32));
+            add(self, view, (max_x + 180.0, 40.0 + 70.0 * k as f32));
         }
         let out_pin = |c: &Canvas, from: &str| -> Option<OutPinId> {
             let (node, idx) = match Diagram::split_port(from) {
@@ -266,6 +266,7 @@ impl Canvas {
                 self.snarl.connect(o, InPinId { node, input: 0 });
             }
         }
+        true
     }
 
     /// Records that the graph already shows revision `key` (after a drag on it).
@@ -288,6 +289,7 @@ impl Canvas {
         };
         let style = SnarlStyle {
             collapsible: Some(false),
+            pin_placement: Some(egui_snarl::ui::PinPlacement::Edge),
             ..SnarlStyle::new()
         };
         let widget = SnarlWidget::new().id(Id::new(CANVAS_ID)).style(style);

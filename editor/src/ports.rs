@@ -5,7 +5,7 @@ use indexmap::IndexMap;
 use servoscope_engine::compile::{compile, resolve_parameters, Source};
 use servoscope_engine::diagram::Diagram;
 use servoscope_engine::expr::Scope;
-use servoscope_engine::load::{load_diagram, to_ron};
+use servoscope_engine::load::load_diagram;
 use servoscope_engine::{Params, Quantity, Registry};
 use std::path::{Path, PathBuf};
 
@@ -186,13 +186,23 @@ fn subsystem_ports(
     }
 }
 
-/// Compiles the diagram as the engine would run it; the error is one line.
-pub fn check(registry: &Registry, d: &Diagram, path: Option<&Path>) -> Result<(), String> {
-    let source = Source {
-        path: path.map(Path::to_path_buf),
-        text: to_ron(d).unwrap_or_default(),
+/// Where a diagram came from, for the engine's messages: the file's own text while the
+/// diagram is what is saved there (so line numbers are right), else no text (messages
+/// then name the file without a line).
+pub fn source(path: Option<&Path>, saved: bool) -> Source {
+    let text = match (path, saved) {
+        (Some(p), true) => std::fs::read_to_string(p).unwrap_or_default(),
+        _ => String::new(),
     };
-    compile(d, registry, &source, &Scope::new())
+    Source {
+        path: path.map(Path::to_path_buf),
+        text,
+    }
+}
+
+/// Compiles the diagram as the engine would run it; the error is one line.
+pub fn check(registry: &Registry, d: &Diagram, source: &Source) -> Result<(), String> {
+    compile(d, registry, source, &Scope::new())
         .map(|_| ())
         .map_err(|e| e.to_string())
 }
@@ -224,7 +234,7 @@ mod tests {
         );
         assert_eq!(ifs.input_quantity("mass1.f"), Some(Quantity::Force));
         connect(&mut d, "pressure_source1.p", &Target::Outport("p".into()));
-        let e = check(&reg, &d, None).unwrap_err();
+        let e = check(&reg, &d, &source(None, false)).unwrap_err();
         assert_eq!(offending_block(&e, &d).as_deref(), Some("mass1"), "{e}");
     }
 }

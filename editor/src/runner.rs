@@ -1,12 +1,11 @@
 //! Runs the engine in a background thread: progress and the result come back over a
 //! channel, and a flag cancels the run. The editor computes nothing itself.
 
-use servoscope_engine::compile::{compile, Source};
+use servoscope_engine::compile::compile;
 use servoscope_engine::diagram::Diagram;
 use servoscope_engine::experiment::run_compiled;
 use servoscope_engine::expr::Scope;
 use servoscope_engine::io::Table;
-use servoscope_engine::load::to_ron;
 use servoscope_engine::{simulate, Inputs, Registry, RunSpec, Trace};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -20,6 +19,8 @@ pub struct RunRequest {
     pub label: String,
     pub diagram: Diagram,
     pub path: Option<PathBuf>,
+    /// The diagram is what the file holds (messages may then cite its lines).
+    pub saved: bool,
     pub table: Option<Arc<Table>>,
     pub probes: Vec<String>,
 }
@@ -103,10 +104,7 @@ fn run(
     registry: &Registry,
     progress: &mut dyn FnMut(f64) -> bool,
 ) -> Result<Trace, String> {
-    let source = Source {
-        path: req.path.clone(),
-        text: to_ron(&req.diagram).unwrap_or_default(),
-    };
+    let source = crate::ports::source(req.path.as_deref(), req.saved);
     let mut compiled =
         compile(&req.diagram, registry, &source, &Scope::new()).map_err(|e| e.to_string())?;
     let sim = &req.diagram.simulation;
@@ -148,6 +146,7 @@ mod tests {
             label: "run 1".into(),
             diagram: parse_diagram(STEP, "step.ron").unwrap(),
             path: None,
+            saved: false,
             table: None,
             probes: Vec::new(),
         }

@@ -67,7 +67,12 @@ pub fn ui(ui: &mut Ui, doc: &mut Document, live: &mut bool) -> bool {
     let mut moved = false;
     egui::Grid::new("tuning").num_columns(2).show(ui, |ui| {
         for (name, mut v, (lo, hi), unit) in tunable {
-            ui.label(format!("{name} [{unit}]"));
+            let label = if unit.is_empty() {
+                name.clone()
+            } else {
+                format!("{name} [{unit}]")
+            };
+            ui.label(label);
             let log = lo > 0.0 && hi / lo > 20.0;
             let r = ui.add(egui::Slider::new(&mut v, lo..=hi).logarithmic(log));
             if r.changed() {
