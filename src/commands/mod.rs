@@ -2,6 +2,9 @@
 
 mod check;
 mod common;
+mod compare;
+mod diagnose;
+mod fit;
 mod run;
 
 use crate::args::{Cli, Command};
@@ -11,5 +14,10 @@ pub fn dispatch(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Check { model } => check::check(&model),
         Command::Run(a) => run::run(&a),
+        Command::Compare(a) => compare::compare(&a),
+        Command::Fit(a) => fit::fit(&a),
+        Command::Effects => diagnose::list_effects(),
+        Command::Diagnose(a) => diagnose::diagnose(&a),
+        Command::Apply(a) => diagnose::apply(&a),
     }
 }
