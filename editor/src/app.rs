@@ -87,7 +87,7 @@ pub struct App {
     pub measurement: Option<Measurement>,
     pub measure_dialog: MeasureDialog,
     pub diagnose: DiagnosePanel,
-    pub diagnoser: Box<dyn Diagnoser>,
+    pub diagnoser: Arc<dyn Diagnoser>,
     pub live_tuning: bool,
     debounce: Debounce,
     pub status: Option<Status>,
@@ -125,7 +125,7 @@ impl App {
             measurement: None,
             measure_dialog: MeasureDialog::default(),
             diagnose: DiagnosePanel::default(),
-            diagnoser: Box::new(diagnose::Unavailable),
+            diagnoser: Arc::new(diagnose::Engine),
             live_tuning: true,
             debounce: Debounce::new(Duration::from_millis(250)),
             status: None,
@@ -418,6 +418,7 @@ impl App {
     pub fn ui(&mut self, ui: &mut Ui) {
         let ctx = ui.ctx().clone();
         self.poll_runner();
+        self.diagnose.poll();
         if let Some(tab) = self.tabs.get_mut(self.active) {
             tab.refresh(&self.registry);
         }
@@ -514,11 +515,11 @@ impl App {
                             .iter()
                             .map(|m| m.experiment.clone())
                             .collect();
-                        let result = self
-                            .doc()
-                            .map(|doc| self.diagnoser.diagnose(&doc.diagram, &exps));
-                        if result.is_some() {
-                            self.diagnose.result = result;
+                        if let Some(doc) = self.doc() {
+                            let (model, ctx) = (doc.diagram.clone(), ui.ctx().clone());
+                            let d = self.diagnoser.clone();
+                            self.diagnose
+                                .start(d, model, exps, move || ctx.request_repaint());
                         }
                     }
                     Some(diagnose::Request::Apply(d)) => self.apply_effect(*d),

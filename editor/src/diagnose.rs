@@ -1,11 +1,14 @@
-//! Diagnose panel. The diagnosis itself is the engine's (being built); the editor
-//! talks to it through [`Diagnoser`], shows the error ladder and lets the user apply
-//! a proposed effect (a new diagram) to the open model.
+//! Diagnose panel. The diagnosis is the engine's; the editor reaches it through
+//! [`Diagnoser`] on a worker thread, shows the error ladder and lets the user apply a
+//! proposed effect (a new diagram) to the open model.
 
 use egui::Ui;
 use egui_plot::{Bar, BarChart, Plot};
+use servoscope_engine::analysis::{self, DiagnoseOptions};
 use servoscope_engine::diagram::Diagram;
-use servoscope_engine::experiment::Experiment;
+use servoscope_engine::experiment::{Experiment, Model};
+use std::sync::mpsc::{channel, Receiver, TryRecvError};
+use std::sync::{Arc, Mutex};
 
 /// One proposed change: what it is and the model with it applied.
 #[derive(Clone, Debug)]
@@ -23,24 +26,83 @@ pub struct Diagnosis {
     pub effects: Vec<Effect>,
 }
 
-/// The hook the engine-level diagnose fills.
-pub trait Diagnoser {
-    fn diagnose(&self, model: &Diagram, experiments: &[Experiment]) -> Result<Diagnosis, String>;
+/// The hook the diagnosis fills; runs on a worker thread.
+pub trait Diagnoser: Send + Sync {
+    /// `progress` takes short status lines.
+    fn diagnose(
+        &self,
+        model: &Diagram,
+        experiments: &[Experiment],
+        progress: &(dyn Fn(&str) + Sync),
+    ) -> Result<Diagnosis, String>;
 }
 
-/// Stands in until the engine's diagnose arrives.
-pub struct Unavailable;
+/// The engine's diagnosis with the block library's effect catalog.
+pub struct Engine;
 
-impl Diagnoser for Unavailable {
-    fn diagnose(&self, _: &Diagram, _: &[Experiment]) -> Result<Diagnosis, String> {
-        Err("diagnose is not available in this build yet".into())
+impl Diagnoser for Engine {
+    fn diagnose(
+        &self,
+        model: &Diagram,
+        experiments: &[Experiment],
+        progress: &(dyn Fn(&str) + Sync),
+    ) -> Result<Diagnosis, String> {
+        let registry = servoscope_blocks::registry();
+        let catalog = servoscope_blocks::effects::catalog();
+        let m = Model::from_diagram(model.clone());
+        let opts = DiagnoseOptions::default();
+        let d = analysis::diagnose(
+            &m,
+            &registry,
+            &catalog,
+            experiments,
+            &model.simulation,
+            &opts,
+            progress,
+        )
+        .map_err(|e| e.to_string())?;
+        Ok(from_engine(&d))
     }
 }
 
+/// The ladder (baseline, calibrated, best effect) and the effects to try.
+pub fn from_engine(d: &analysis::Diagnosis) -> Diagnosis {
+    let mut ladder = vec![
+        ("baseline".to_string(), d.baseline.error),
+        ("calibrated".to_string(), d.calibrated.error),
+    ];
+    if let Some(best) = d.best() {
+        ladder.push((format!("+ {} on {}", best.effect, best.block), best.error));
+    }
+    let mut effects = vec![Effect {
+        label: "calibrated parameters".into(),
+        summary: format!("error {:.3} %", 100.0 * d.calibrated.error),
+        diagram: d.calibrated_diagram.clone(),
+    }];
+    effects.extend(d.candidates.iter().take(5).map(|c| Effect {
+        label: format!(
+            "{} on {}{}",
+            c.effect,
+            c.block,
+            if c.significant { " (significant)" } else { "" }
+        ),
+        summary: format!("error {:.3} %; {}", 100.0 * c.error, c.evidence),
+        diagram: c.diagram.clone(),
+    }));
+    Diagnosis { ladder, effects }
+}
+
+/// A diagnosis running on its worker thread.
+pub struct Pending {
+    rx: Receiver<Result<Diagnosis, String>>,
+    status: Arc<Mutex<String>>,
+}
+
 /// The panel's state.
-#[derive(Debug, Default)]
+#[derive(Default)]
 pub struct DiagnosePanel {
     pub result: Option<Result<Diagnosis, String>>,
+    pub pending: Option<Pending>,
 }
 
 /// What the user asked for.
@@ -50,14 +112,63 @@ pub enum Request {
 }
 
 impl DiagnosePanel {
+    /// Starts `diagnoser` on a worker thread; `wake` asks for a repaint.
+    pub fn start(
+        &mut self,
+        diagnoser: Arc<dyn Diagnoser>,
+        model: Diagram,
+        experiments: Vec<Experiment>,
+        wake: impl Fn() + Send + Sync + 'static,
+    ) {
+        let (tx, rx) = channel();
+        let status = Arc::new(Mutex::new("starting".to_string()));
+        let shown = status.clone();
+        std::thread::spawn(move || {
+            let progress = |msg: &str| {
+                if let Ok(mut s) = shown.lock() {
+                    *s = msg.trim().to_string();
+                }
+                wake();
+            };
+            let r = diagnoser.diagnose(&model, &experiments, &progress);
+            let _ = tx.send(r);
+            wake();
+        });
+        self.pending = Some(Pending { rx, status });
+        self.result = None;
+    }
+
+    /// Takes the result when the worker is done.
+    pub fn poll(&mut self) {
+        let Some(p) = &self.pending else { return };
+        match p.rx.try_recv() {
+            Ok(r) => {
+                self.result = Some(r);
+                self.pending = None;
+            }
+            Err(TryRecvError::Empty) => {}
+            Err(TryRecvError::Disconnected) => {
+                self.result = Some(Err("the diagnosis stopped unexpectedly".into()));
+                self.pending = None;
+            }
+        }
+    }
+
     pub fn ui(&mut self, ui: &mut Ui, has_data: bool) -> Option<Request> {
         let mut req = None;
-        let run = ui.add_enabled(has_data, egui::Button::new("Run diagnosis"));
+        let idle = self.pending.is_none();
+        let run = ui.add_enabled(has_data && idle, egui::Button::new("Run diagnosis"));
         if !has_data {
             ui.small("Load a measurement first.");
         }
         if run.clicked() {
             req = Some(Request::Run);
+        }
+        if let Some(p) = &self.pending {
+            ui.horizontal(|ui| {
+                ui.spinner();
+                ui.label(p.status.lock().map(|s| s.clone()).unwrap_or_default());
+            });
         }
         match &self.result {
             None => {}
@@ -101,4 +212,45 @@ pub fn ladder_plot(ui: &mut Ui, ladder: &[(String, f64)]) {
         })
         .y_axis_label("error")
         .show(ui, |p| p.bar_chart(BarChart::new("error", bars)));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use servoscope_engine::diagram::ParamValue;
+    use servoscope_engine::io::ColumnMap;
+    use servoscope_engine::load::parse_diagram;
+
+    #[test]
+    fn engine_diagnosis_calibrates_and_offers_the_calibrated_model() {
+        let model = parse_diagram(
+            r#"Model(
+                parameters: {"k": (value: 1.0, bounds: (0.5, 3.0))},
+                inports: [(name: "u", quantity: signal)],
+                outports: [(name: "y", from: "g.y")],
+                blocks: {"g": (kind: "gain", params: {"k": "k"})},
+                wires: [(from: "u", to: ["g.u"])],
+                simulation: (solver: "rk4", dt: 0.01, t_end: 1.0),
+            )"#,
+            "gain.ron",
+        )
+        .unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let csv = dir.path().join("bench.csv");
+        let rows: String = (0..=50)
+            .map(|i| {
+                let t = i as f64 * 0.02;
+                format!("{t},{t},{}\n", 2.0 * t + 1e-3 * ((i * 7) % 5) as f64)
+            })
+            .collect();
+        std::fs::write(&csv, format!("time,u,out\n{rows}")).unwrap();
+        let map: ColumnMap = "y=out".parse().unwrap();
+        let exp = Experiment::from_file(&csv, &[map]).unwrap();
+        let d = Engine.diagnose(&model, &[exp], &|_| {}).unwrap();
+        assert!(d.ladder[1].1 < 0.1 * d.ladder[0].1, "{:?}", d.ladder);
+        let ParamValue::Number(k) = d.effects[0].diagram.parameters["k"].value else {
+            panic!("k not a number")
+        };
+        assert!((k - 2.0).abs() < 0.01, "k = {k}");
+    }
 }

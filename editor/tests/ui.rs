@@ -127,7 +127,12 @@ fn open_reference_model_add_connect_run_undo() {
 struct Fake;
 
 impl Diagnoser for Fake {
-    fn diagnose(&self, model: &Diagram, exps: &[Experiment]) -> Result<Diagnosis, String> {
+    fn diagnose(
+        &self,
+        model: &Diagram,
+        exps: &[Experiment],
+        _progress: &(dyn Fn(&str) + Sync),
+    ) -> Result<Diagnosis, String> {
         assert_eq!(exps.len(), 1);
         let mut better = model.clone();
         better.parameters["k"].value = 2.0.into();
@@ -169,7 +174,7 @@ fn measurement_overlay_fit_and_diagnose_effect() {
 
     let mut h = harness(cfg.path());
     h.state_mut().open_path(&model);
-    h.state_mut().diagnoser = Box::new(Fake);
+    h.state_mut().diagnoser = std::sync::Arc::new(Fake);
     h.run();
 
     // Load the CSV, mapping its column "out" to the outport y.
@@ -202,6 +207,12 @@ fn measurement_overlay_fit_and_diagnose_effect() {
     h.get_by_label("Diagnose").click();
     h.run();
     h.get_by_label("Run diagnosis").click();
+    h.step();
+    let t0 = Instant::now();
+    while h.state().diagnose.pending.is_some() && t0.elapsed() < Duration::from_secs(30) {
+        std::thread::sleep(Duration::from_millis(10));
+        h.step();
+    }
     h.run();
     h.get_by_label("apply effect").click();
     h.run();
