@@ -8,8 +8,16 @@ use std::path::Path;
 use std::process::Command;
 
 fn servoscope(args: &[&str], dir: &Path) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_servoscope")).args(args).current_dir(dir).output().expect("runs");
-    (out.status.success(), String::from_utf8_lossy(&out.stdout).into(), String::from_utf8_lossy(&out.stderr).into())
+    let out = Command::new(env!("CARGO_BIN_EXE_servoscope"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("runs");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
 }
 
 fn model() -> String {
@@ -20,7 +28,10 @@ fn model() -> String {
 fn check_summarises_the_reference_model() {
     let (ok, out, _) = servoscope(&["check", &model()], &root());
     assert!(ok);
-    assert!(out.contains("states      7") && out.contains("uncertain   beta, Cd, wn, M, B"), "{out}");
+    assert!(
+        out.contains("states      7") && out.contains("uncertain   beta, Cd, wn, M, B"),
+        "{out}"
+    );
 }
 
 #[test]
@@ -31,14 +42,29 @@ fn run_drives_inports_from_a_semicolon_csv_with_units_and_writes_si() {
         csv.push_str(&format!("{};{};0\n", k, if k >= 10 { "1,0" } else { "0" }));
     }
     std::fs::write(dir.path().join("bench.csv"), csv).unwrap();
-    let (ok, _, err) = servoscope(&["run", &model(), "--data", "bench.csv", "-o", "out.csv"], dir.path());
+    let (ok, _, err) = servoscope(
+        &["run", &model(), "--data", "bench.csv", "-o", "out.csv"],
+        dir.path(),
+    );
     assert!(ok, "{err}");
     let text = std::fs::read_to_string(dir.path().join("out.csv")).unwrap();
     let mut lines = text.lines();
     assert_eq!(lines.next().unwrap(), "t,x,xv,pa,pb,u");
-    let last: Vec<f64> = lines.last().unwrap().split(',').map(|v| v.parse().unwrap()).collect();
-    assert!((last[0] - 0.2).abs() < 1e-12, "ends at the data's last time stamp");
-    assert!((last[1] - 1e-3).abs() < 2e-5, "x settles at the 1 mm command, in metres: {}", last[1]);
+    let last: Vec<f64> = lines
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert!(
+        (last[0] - 0.2).abs() < 1e-12,
+        "ends at the data's last time stamp"
+    );
+    assert!(
+        (last[1] - 1e-3).abs() < 2e-5,
+        "x settles at the 1 mm command, in metres: {}",
+        last[1]
+    );
 }
 
 #[test]
@@ -46,13 +72,25 @@ fn errors_are_one_line_and_leave_existing_outputs_alone() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("keep.csv"), "precious").unwrap();
     std::fs::write(dir.path().join("bad.csv"), "t,x_cmd\n0,0\n0.001,abc\n").unwrap();
-    let (ok, _, err) = servoscope(&["run", &model(), "--data", "bad.csv", "-o", "keep.csv"], dir.path());
+    let (ok, _, err) = servoscope(
+        &["run", &model(), "--data", "bad.csv", "-o", "keep.csv"],
+        dir.path(),
+    );
     assert!(!ok);
     assert_eq!(err.trim().lines().count(), 1, "{err}");
-    assert!(err.contains("bad.csv") && err.contains("row 3") && err.contains("abc"), "{err}");
-    assert_eq!(std::fs::read_to_string(dir.path().join("keep.csv")).unwrap(), "precious");
+    assert!(
+        err.contains("bad.csv") && err.contains("row 3") && err.contains("abc"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("keep.csv")).unwrap(),
+        "precious"
+    );
     let (ok, _, err) = servoscope(&["check", "missing.ron"], dir.path());
-    assert!(!ok && err.contains("missing.ron") && !err.contains("panicked"), "{err}");
+    assert!(
+        !ok && err.contains("missing.ron") && !err.contains("panicked"),
+        "{err}"
+    );
     let (ok, _, err) = servoscope(&["run", &model(), "--set", "bta=1e9"], dir.path());
     assert!(!ok && err.contains("did you mean 'beta'"), "{err}");
 }
@@ -63,8 +101,17 @@ fn fit_never_overwrites_its_input_model() {
     let m = dir.path().join("m.ron");
     std::fs::copy(root().join("models/ddv_actuator.ron"), &m).unwrap();
     let before = std::fs::read_to_string(&m).unwrap();
-    std::fs::write(dir.path().join("d.csv"), "t,x_cmd,x\n0,0,0\n0.001,0,0\n0.002,0,0\n0.003,0,0\n0.004,0,0\n0.005,0,0\n").unwrap();
-    let (ok, _, err) = servoscope(&["fit", "m.ron", "--data", "d.csv", "--params", "beta", "-o", "m.ron"], dir.path());
+    std::fs::write(
+        dir.path().join("d.csv"),
+        "t,x_cmd,x\n0,0,0\n0.001,0,0\n0.002,0,0\n0.003,0,0\n0.004,0,0\n0.005,0,0\n",
+    )
+    .unwrap();
+    let (ok, _, err) = servoscope(
+        &[
+            "fit", "m.ron", "--data", "d.csv", "--params", "beta", "-o", "m.ron",
+        ],
+        dir.path(),
+    );
     assert!(!ok && err.contains("refusing to overwrite"), "{err}");
     assert_eq!(std::fs::read_to_string(&m).unwrap(), before);
 }

@@ -191,7 +191,12 @@ pub fn run_compiled(
         )));
     }
     let mut inputs = inputs_from_table(compiled, table);
-    let mut breakpoints: Vec<f64> = inputs.series.iter().flatten().flat_map(|s| s.kinks()).collect();
+    let mut breakpoints: Vec<f64> = inputs
+        .series
+        .iter()
+        .flatten()
+        .flat_map(|s| s.kinks())
+        .collect();
     breakpoints.sort_by(f64::total_cmp);
     breakpoints.dedup();
     let spec = RunSpec {

@@ -52,12 +52,20 @@ impl Series {
     /// steps and ramp corners, where a solver should stop. Smooth sampled signals (sines,
     /// chirps) have none.
     pub fn kinks(&self) -> Vec<f64> {
-        let slopes: Vec<f64> = self.t.windows(2).zip(self.v.windows(2)).map(|(t, v)| (v[1] - v[0]) / (t[1] - t[0])).collect();
+        let slopes: Vec<f64> = self
+            .t
+            .windows(2)
+            .zip(self.v.windows(2))
+            .map(|(t, v)| (v[1] - v[0]) / (t[1] - t[0]))
+            .collect();
         let max = slopes.iter().fold(0.0f64, |m, s| m.max(s.abs()));
         if max == 0.0 {
             return Vec::new();
         }
-        (1..slopes.len()).filter(|&k| (slopes[k] - slopes[k - 1]).abs() > max / 3.0).map(|k| self.t[k]).collect()
+        (1..slopes.len())
+            .filter(|&k| (slopes[k] - slopes[k - 1]).abs() > max / 3.0)
+            .map(|k| self.t[k])
+            .collect()
     }
 }
 
@@ -250,7 +258,11 @@ pub fn simulate(
 
     let mut x = model.initial_state();
     let mut t = spec.t_start;
-    let mut sys = System { model, inputs, rhs_evals: 0 };
+    let mut sys = System {
+        model,
+        inputs,
+        rhs_evals: 0,
+    };
     let mut stats = RunStats::default();
     let (mut oi, mut bi) = (0usize, 0usize);
     sys.outputs_at(t, &x)?;

@@ -11,15 +11,31 @@ use crate::registry::Registry;
 use indexmap::IndexMap;
 use std::f64::consts::PI;
 
+/// `(x_cmd, f_load)` at time t.
+type InputsAt = fn(f64) -> (f64, f64);
+
 /// The inputs (`x_cmd`, `f_load`) of one reference experiment at 1 kHz.
 pub fn reference_inputs(name: &str) -> Option<Table> {
-    let (len, f): (f64, Box<dyn Fn(f64) -> (f64, f64)>) = match name {
-        "step_small" => (1.1, Box::new(|t| (if (0.1..0.6).contains(&t) { 1e-3 } else { 0.0 }, 0.0))),
-        "step_large" => (1.1, Box::new(|t| (if (0.1..0.6).contains(&t) { 10e-3 } else { 0.0 }, 0.0))),
-        "sine_low" => (4.0, Box::new(|t| (5e-3 * (2.0 * PI * 0.5 * t).sin(), 0.0))),
-        "sweep_small" => (8.0, Box::new(|t| (chirp(0.5e-3, t), 0.0))),
-        "sweep_large" => (8.0, Box::new(|t| (chirp(5e-3, t), 0.0))),
-        "load_hold" => (2.0, Box::new(|t| (if t >= 0.1 { 5e-3 } else { 0.0 }, if (0.5..1.5).contains(&t) { -5000.0 } else { 0.0 }))),
+    let (len, f): (f64, InputsAt) = match name {
+        "step_small" => (1.1, |t| {
+            (if (0.1..0.6).contains(&t) { 1e-3 } else { 0.0 }, 0.0)
+        }),
+        "step_large" => (1.1, |t| {
+            (if (0.1..0.6).contains(&t) { 10e-3 } else { 0.0 }, 0.0)
+        }),
+        "sine_low" => (4.0, |t| (5e-3 * (2.0 * PI * 0.5 * t).sin(), 0.0)),
+        "sweep_small" => (8.0, |t| (chirp(0.5e-3, t), 0.0)),
+        "sweep_large" => (8.0, |t| (chirp(5e-3, t), 0.0)),
+        "load_hold" => (2.0, |t| {
+            (
+                if t >= 0.1 { 5e-3 } else { 0.0 },
+                if (0.5..1.5).contains(&t) {
+                    -5000.0
+                } else {
+                    0.0
+                },
+            )
+        }),
         _ => return None,
     };
     let n = (len * 1000.0).round() as usize;
@@ -28,11 +44,24 @@ pub fn reference_inputs(name: &str) -> Option<Table> {
     let mut columns = IndexMap::new();
     columns.insert("x_cmd".to_string(), x);
     columns.insert("f_load".to_string(), fl);
-    Some(Table { source: format!("{name}.csv"), units: columns.keys().map(|k| (k.clone(), None)).collect(), header: vec!["t".into(), "x_cmd".into(), "f_load".into()], time, columns })
+    Some(Table {
+        source: format!("{name}.csv"),
+        units: columns.keys().map(|k| (k.clone(), None)).collect(),
+        header: vec!["t".into(), "x_cmd".into(), "f_load".into()],
+        time,
+        columns,
+    })
 }
 
 /// Names of the six reference experiments.
-pub const REFERENCE_EXPERIMENTS: [&str; 6] = ["step_small", "step_large", "sine_low", "sweep_small", "sweep_large", "load_hold"];
+pub const REFERENCE_EXPERIMENTS: [&str; 6] = [
+    "step_small",
+    "step_large",
+    "sine_low",
+    "sweep_small",
+    "sweep_large",
+    "load_hold",
+];
 
 /// Log chirp 0.5 -> 40 Hz over 8 s.
 fn chirp(a: f64, t: f64) -> f64 {
@@ -62,20 +91,39 @@ impl Gaussian {
 
 /// Plays `inputs` into the truth model and returns the measured table: inputs plus
 /// every outport, with white noise of standard deviation `noise[channel]`.
-pub fn synthesize(truth: &Model, registry: &Registry, overrides: &Scope, inputs: &Table, noise: &[(&str, f64)], seed: u64, sim: &Simulation) -> Result<Experiment> {
+pub fn synthesize(
+    truth: &Model,
+    registry: &Registry,
+    overrides: &Scope,
+    inputs: &Table,
+    noise: &[(&str, f64)],
+    seed: u64,
+    sim: &Simulation,
+) -> Result<Experiment> {
     let mut compiled = truth.compile(registry, overrides)?;
     let trace = run_compiled(&mut compiled, inputs, sim, &[], &mut |_| true)?;
     let mut table = inputs.clone();
     let mut rng = Gaussian::new(seed);
     for (c, name) in trace.names.iter().enumerate() {
-        let sigma = noise.iter().find(|(n, _)| n == name).map(|(_, s)| *s).unwrap_or(0.0);
-        let values: Vec<f64> = trace.values[c].iter().map(|v| v + sigma * rng.sample()).collect();
+        let sigma = noise
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, s)| *s)
+            .unwrap_or(0.0);
+        let values: Vec<f64> = trace.values[c]
+            .iter()
+            .map(|v| v + sigma * rng.sample())
+            .collect();
         table.columns.insert(name.clone(), values);
         table.units.insert(name.clone(), None);
         table.header.push(name.clone());
     }
     let name = inputs.source.trim_end_matches(".csv").to_string();
-    Ok(Experiment { name, table, overrides: Scope::new() })
+    Ok(Experiment {
+        name,
+        table,
+        overrides: Scope::new(),
+    })
 }
 
 /// The measurement noise of the reference experiments.
@@ -106,6 +154,9 @@ mod tests {
         let v: Vec<f64> = (0..20000).map(|_| g.sample()).collect();
         let m = v.iter().sum::<f64>() / v.len() as f64;
         let s2 = v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / v.len() as f64;
-        assert!(m.abs() < 0.03 && (s2 - 1.0).abs() < 0.03, "mean {m} var {s2}");
+        assert!(
+            m.abs() < 0.03 && (s2 - 1.0).abs() < 0.03,
+            "mean {m} var {s2}"
+        );
     }
 }

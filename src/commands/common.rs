@@ -112,7 +112,10 @@ pub fn write_model(model: &Model, input: &Path, out: &Path, values: &Scope) -> R
 /// Refuses an output path that is the input model (checked before any work).
 pub fn guard_output(input: &Path, out: &Path) -> Result<()> {
     if same_file(input, out) {
-        return Err(Error::Usage(format!("{}: refusing to overwrite the input model; choose another -o", out.display())));
+        return Err(Error::Usage(format!(
+            "{}: refusing to overwrite the input model; choose another -o",
+            out.display()
+        )));
     }
     Ok(())
 }

@@ -12,7 +12,9 @@ use servoscope_engine::diagram::set_parameters_si;
 use servoscope_engine::experiment::Model;
 use servoscope_engine::expr::Scope;
 use servoscope_engine::io::write_table;
-use servoscope_engine::synth::{reference_inputs, synthesize, REFERENCE_EXPERIMENTS, REFERENCE_NOISE};
+use servoscope_engine::synth::{
+    reference_inputs, synthesize, REFERENCE_EXPERIMENTS, REFERENCE_NOISE,
+};
 use servoscope_engine::{Error, Result};
 use std::path::Path;
 
@@ -21,30 +23,57 @@ pub const DDV_MODEL: &str = include_str!("../../models/ddv_actuator.ron");
 
 /// The hidden truth of the demo rig: LuGre friction on the piston and a softer oil.
 const HIDDEN_EFFECT: &str = "lugre_friction";
-const HIDDEN: [(&str, f64); 5] = [("piston_sigma0", 2e6), ("piston_Fc", 150.0), ("piston_Fs", 260.0), ("piston_vs", 0.004), ("beta", 1.0e9)];
+const HIDDEN: [(&str, f64); 5] = [
+    ("piston_sigma0", 2e6),
+    ("piston_Fc", 150.0),
+    ("piston_Fs", 260.0),
+    ("piston_vs", 0.004),
+    ("beta", 1.0e9),
+];
 
 pub fn demo(out: &Path) -> Result<()> {
-    std::fs::create_dir_all(out.join("data")).map_err(|e| Error::Load(format!("{}: cannot create: {e}", out.display())))?;
+    std::fs::create_dir_all(out.join("data"))
+        .map_err(|e| Error::Load(format!("{}: cannot create: {e}", out.display())))?;
     let reg = registry();
     let model = Model::from_text(DDV_MODEL, "ddv_actuator.ron")?;
     let sim = model.diagram.simulation.clone();
 
     println!("1. The rig: the reference DDV actuator with a hidden effect the model lacks.");
-    let hidden = effect(HIDDEN_EFFECT).ok_or_else(|| Error::Usage("catalog lacks the demo effect".into()))?;
-    let mut truth_d = hidden.apply(&model.diagram, "piston").map_err(Error::Usage)?;
+    let hidden = effect(HIDDEN_EFFECT)
+        .ok_or_else(|| Error::Usage("catalog lacks the demo effect".into()))?;
+    let mut truth_d = hidden
+        .apply(&model.diagram, "piston")
+        .map_err(Error::Usage)?;
     let truth_values: Scope = HIDDEN.iter().map(|(k, v)| (k.to_string(), *v)).collect();
     set_parameters_si(&mut truth_d, &truth_values);
     let truth = Model::from_diagram(truth_d);
     let mut exps = Vec::new();
     for (k, name) in REFERENCE_EXPERIMENTS.iter().enumerate() {
-        let inputs = reference_inputs(name).ok_or_else(|| Error::Usage(format!("no reference experiment {name}")))?;
-        let e = synthesize(&truth, &reg, &Scope::new(), &inputs, &REFERENCE_NOISE, 1000 + k as u64, &sim)?;
+        let inputs = reference_inputs(name)
+            .ok_or_else(|| Error::Usage(format!("no reference experiment {name}")))?;
+        let e = synthesize(
+            &truth,
+            &reg,
+            &Scope::new(),
+            &inputs,
+            &REFERENCE_NOISE,
+            1000 + k as u64,
+            &sim,
+        )?;
         let names: Vec<&str> = e.table.columns.keys().map(|s| s.as_str()).collect();
         let cols: Vec<&[f64]> = e.table.columns.values().map(|v| v.as_slice()).collect();
-        write_table(&out.join("data").join(format!("{name}.csv")), &names, &e.table.time, &cols)?;
+        write_table(
+            &out.join("data").join(format!("{name}.csv")),
+            &names,
+            &e.table.time,
+            &cols,
+        )?;
         exps.push(e);
     }
-    println!("   measured six experiments -> {}", out.join("data").display());
+    println!(
+        "   measured six experiments -> {}",
+        out.join("data").display()
+    );
 
     println!("\n2. Compare the model with the measurements:");
     let before = compare(&model, &reg, &Scope::new(), &exps, &sim)?;
@@ -52,7 +81,15 @@ pub fn demo(out: &Path) -> Result<()> {
 
     println!("\n3. Diagnose: calibrate, then try every effect of the catalog:");
     let progress = |m: &str| eprintln!("   {m}");
-    let d = diagnose(&model, &reg, &catalog(), &exps, &sim, &DiagnoseOptions::default(), &progress)?;
+    let d = diagnose(
+        &model,
+        &reg,
+        &catalog(),
+        &exps,
+        &sim,
+        &DiagnoseOptions::default(),
+        &progress,
+    )?;
     print_diagnosis(&d);
     write_json(&out.join("diagnosis.json"), &diagnosis_json(&d))?;
 
@@ -62,13 +99,30 @@ pub fn demo(out: &Path) -> Result<()> {
         return Ok(());
     };
     let improved = Model::from_diagram(best.diagram.clone());
-    servoscope_engine::load::save_diagram(&improved.diagram, &out.join("ddv_actuator_improved.ron"))?;
+    servoscope_engine::load::save_diagram(
+        &improved.diagram,
+        &out.join("ddv_actuator_improved.ron"),
+    )?;
     let after = compare(&improved, &reg, &Scope::new(), &exps, &sim)?;
     println!("   error ladder (mean NRMSE over experiments and channels):");
-    for (label, e) in [("baseline", before.error), ("calibrated", d.calibrated.error), (&*format!("+{}", best.effect), after.error)] {
+    for (label, e) in [
+        ("baseline", before.error),
+        ("calibrated", d.calibrated.error),
+        (&*format!("+{}", best.effect), after.error),
+    ] {
         println!("     {label:<22} {:8.4} %", 100.0 * e);
     }
-    println!("   hidden truth: {HIDDEN_EFFECT} with {}", HIDDEN.iter().map(|(k, v)| format!("{k} = {v}")).collect::<Vec<_>>().join(", "));
-    println!("   improved model -> {}", out.join("ddv_actuator_improved.ron").display());
+    println!(
+        "   hidden truth: {HIDDEN_EFFECT} with {}",
+        HIDDEN
+            .iter()
+            .map(|(k, v)| format!("{k} = {v}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    println!(
+        "   improved model -> {}",
+        out.join("ddv_actuator_improved.ron").display()
+    );
     Ok(())
 }

@@ -13,8 +13,17 @@ use std::sync::Mutex;
 
 pub fn list_effects() -> Result<()> {
     for e in catalog() {
-        let params: Vec<String> = e.params.iter().map(|p| format!("{} ({} .. {} {})", p.name, p.lo, p.hi, p.unit)).collect();
-        println!("{:<22} on {:<28} {}", e.id, e.attaches_to.join(", "), params.join(", "));
+        let params: Vec<String> = e
+            .params
+            .iter()
+            .map(|p| format!("{} ({} .. {} {})", p.name, p.lo, p.hi, p.unit))
+            .collect();
+        println!(
+            "{:<22} on {:<28} {}",
+            e.id,
+            e.attaches_to.join(", "),
+            params.join(", ")
+        );
         println!("{:<22}    symptom: {}", "", e.symptom);
     }
     Ok(())
@@ -25,7 +34,10 @@ pub fn diagnose(a: &DiagnoseArgs) -> Result<()> {
     let exps = experiments(&a.data)?;
     require_data(&exps, "diagnose")?;
     let sim = settings(&model, &a.sim);
-    let opts = DiagnoseOptions { only: a.only.clone(), ..DiagnoseOptions::default() };
+    let opts = DiagnoseOptions {
+        only: a.only.clone(),
+        ..DiagnoseOptions::default()
+    };
     let bar = super::common::progress_bar("diagnosing");
     let bar_lock = Mutex::new(bar);
     let started = std::time::Instant::now();
@@ -37,7 +49,15 @@ pub fn diagnose(a: &DiagnoseArgs) -> Result<()> {
             }
         }
     };
-    let d = run_diagnose(&model, &registry(), &catalog(), &exps, &sim, &opts, &progress)?;
+    let d = run_diagnose(
+        &model,
+        &registry(),
+        &catalog(),
+        &exps,
+        &sim,
+        &opts,
+        &progress,
+    )?;
     if let Ok(Some(b)) = bar_lock.lock().map(|b| b.clone()) {
         b.finish_and_clear();
     }
@@ -50,8 +70,18 @@ pub fn diagnose(a: &DiagnoseArgs) -> Result<()> {
 
 /// The JSON of `diagnose --json`.
 pub fn diagnosis_json(d: &Diagnosis) -> serde_json::Value {
-    let params = |p: &indexmap::IndexMap<String, (f64, f64)>| -> serde_json::Value { p.iter().map(|(k, v)| (k.clone(), serde_json::json!(v.0))).collect::<serde_json::Map<_, _>>().into() };
-    let sigma = |p: &indexmap::IndexMap<String, (f64, f64)>| -> serde_json::Value { p.iter().map(|(k, v)| (k.clone(), serde_json::json!(v.1))).collect::<serde_json::Map<_, _>>().into() };
+    let params = |p: &indexmap::IndexMap<String, (f64, f64)>| -> serde_json::Value {
+        p.iter()
+            .map(|(k, v)| (k.clone(), serde_json::json!(v.0)))
+            .collect::<serde_json::Map<_, _>>()
+            .into()
+    };
+    let sigma = |p: &indexmap::IndexMap<String, (f64, f64)>| -> serde_json::Value {
+        p.iter()
+            .map(|(k, v)| (k.clone(), serde_json::json!(v.1)))
+            .collect::<serde_json::Map<_, _>>()
+            .into()
+    };
     serde_json::json!({
         "baseline": {"error": d.baseline.error, "chi2": d.baseline.chi2},
         "calibrated": {"error": d.calibrated.error, "chi2": d.calibrated.chi2, "params": params(&d.calibrated.params), "uncertainty": sigma(&d.calibrated.params)},
@@ -67,23 +97,52 @@ pub fn diagnosis_json(d: &Diagnosis) -> serde_json::Value {
 
 pub fn print_diagnosis(d: &Diagnosis) {
     let n = d.n_residuals.max(1) as f64;
-    println!("baseline     error {:.4} %  chi2/N {:.3}", 100.0 * d.baseline.error, d.baseline.chi2 / n);
-    println!("calibrated   error {:.4} %  chi2/N {:.3}", 100.0 * d.calibrated.error, d.calibrated.chi2 / n);
+    println!(
+        "baseline     error {:.4} %  chi2/N {:.3}",
+        100.0 * d.baseline.error,
+        d.baseline.chi2 / n
+    );
+    println!(
+        "calibrated   error {:.4} %  chi2/N {:.3}",
+        100.0 * d.calibrated.error,
+        d.calibrated.chi2 / n
+    );
     for (k, (v, s)) in &d.calibrated.params {
         println!("    {k:<10} {v:.5e} +- {s:.2e}");
     }
-    println!("{:<4} {:<22} {:<12} {:>9} {:>9} {:>12} {:>12} {}", "rank", "effect", "block", "error %", "chi2/N", "BIC gain", "CV gain", "significant");
+    println!(
+        "{:<4} {:<22} {:<12} {:>9} {:>9} {:>12} {:>12} significant",
+        "rank", "effect", "block", "error %", "chi2/N", "BIC gain", "CV gain"
+    );
     for (i, c) in d.candidates.iter().enumerate() {
-        let cv = c.cv_gain.map(|g| format!("{g:.1}")).unwrap_or_else(|| "-".into());
-        println!("{:<4} {:<22} {:<12} {:>9.4} {:>9.3} {:>12.1} {:>12} {}", i + 1, c.effect, c.block, 100.0 * c.error, c.chi2 / n, c.bic_gain, cv, if c.significant { "yes" } else { "no" });
+        let cv = c
+            .cv_gain
+            .map(|g| format!("{g:.1}"))
+            .unwrap_or_else(|| "-".into());
+        println!(
+            "{:<4} {:<22} {:<12} {:>9.4} {:>9.3} {:>12.1} {:>12} {}",
+            i + 1,
+            c.effect,
+            c.block,
+            100.0 * c.error,
+            c.chi2 / n,
+            c.bic_gain,
+            cv,
+            if c.significant { "yes" } else { "no" }
+        );
     }
     match d.best() {
         Some(c) => {
             println!("verdict: {} on {}", c.effect, c.block);
             println!("  {}", c.evidence);
-            println!("  next: servoscope apply MODEL --effect {} --block {} --data ... -o MODEL_{}.ron", c.effect, c.block, c.effect);
+            println!(
+                "  next: servoscope apply MODEL --effect {} --block {} --data ... -o MODEL_{}.ron",
+                c.effect, c.block, c.effect
+            );
         }
-        None => println!("verdict: none (no candidate is significant: calibration explains the data)"),
+        None => {
+            println!("verdict: none (no candidate is significant: calibration explains the data)")
+        }
     }
 }
 
@@ -92,34 +151,89 @@ pub fn apply(a: &ApplyArgs) -> Result<()> {
     super::common::guard_output(&a.model, &a.out)?;
     let e = effect(&a.effect).ok_or_else(|| {
         let ids: Vec<&str> = catalog().iter().map(|e| e.id).collect();
-        Error::Usage(format!("unknown effect '{}'{} (effects: {})", a.effect, servoscope_engine::suggest::did_you_mean(&a.effect, ids.iter().copied()), ids.join(", ")))
+        Error::Usage(format!(
+            "unknown effect '{}'{} (effects: {})",
+            a.effect,
+            servoscope_engine::suggest::did_you_mean(&a.effect, ids.iter().copied()),
+            ids.join(", ")
+        ))
     })?;
     let targets = e.targets(&model.diagram);
     let block = match (&a.block, targets.as_slice()) {
         (Some(b), _) => b.clone(),
         (None, [one]) => one.clone(),
-        (None, []) => return Err(Error::Usage(format!("effect '{}' attaches to {}; the model has no such block", e.id, e.attaches_to.join(", ")))),
-        (None, many) => return Err(Error::Usage(format!("effect '{}' could go on {}; choose one with --block", e.id, many.join(", ")))),
+        (None, []) => {
+            return Err(Error::Usage(format!(
+                "effect '{}' attaches to {}; the model has no such block",
+                e.id,
+                e.attaches_to.join(", ")
+            )))
+        }
+        (None, many) => {
+            return Err(Error::Usage(format!(
+                "effect '{}' could go on {}; choose one with --block",
+                e.id,
+                many.join(", ")
+            )))
+        }
     };
     let d = e.apply(&model.diagram, &block).map_err(Error::Usage)?;
     let exps = experiments(&a.data)?;
     require_data(&exps, "apply")?;
     let sim = settings(&model, &a.sim);
     let reg = registry();
-    let channels: Vec<String> = model.diagram.outports.iter().map(|o| o.name.clone()).collect();
+    let channels: Vec<String> = model
+        .diagram
+        .outports
+        .iter()
+        .map(|o| o.name.clone())
+        .collect();
     let noise = noise_map(&exps, &channels);
-    let before = servoscope_engine::analysis::compare(&model, &reg, &Default::default(), &exps, &sim)?;
-    let new_model = Model { diagram: d, source: model.source.clone() };
+    let before =
+        servoscope_engine::analysis::compare(&model, &reg, &Default::default(), &exps, &sim)?;
+    let new_model = Model {
+        diagram: d,
+        source: model.source.clone(),
+    };
     let names = e.param_names(&block);
-    let starts: Vec<servoscope_engine::expr::Scope> = e.starts.iter().map(|s| names.iter().cloned().zip(s.iter().copied()).collect()).collect();
-    let (res, params) = fit_model(&new_model, &reg, &exps, &sim, &noise, &DiagnoseOptions::default().fit, &starts, None)?;
+    let starts: Vec<servoscope_engine::expr::Scope> = e
+        .starts
+        .iter()
+        .map(|s| names.iter().cloned().zip(s.iter().copied()).collect())
+        .collect();
+    let (res, params) = fit_model(
+        &new_model,
+        &reg,
+        &exps,
+        &sim,
+        &noise,
+        &DiagnoseOptions::default().fit,
+        &starts,
+        None,
+    )?;
     for (i, p) in params.iter().enumerate() {
-        println!("    {:<16} {:.5e} +- {:.2e}", p.name, res.values[i], res.std[i]);
+        println!(
+            "    {:<16} {:.5e} +- {:.2e}",
+            p.name, res.values[i], res.std[i]
+        );
     }
     let after = res.after.as_ref().map(|c| c.error).unwrap_or(f64::NAN);
-    println!("error {:.4} % -> {:.4} % with {} on {block}", 100.0 * before.error, 100.0 * after, e.id);
+    println!(
+        "error {:.4} % -> {:.4} % with {} on {block}",
+        100.0 * before.error,
+        100.0 * after,
+        e.id
+    );
     let fitted = with_values(&new_model.diagram, &res);
-    super::common::write_model(&Model { diagram: fitted, source: model.source.clone() }, &a.model, &a.out, &Default::default())?;
+    super::common::write_model(
+        &Model {
+            diagram: fitted,
+            source: model.source.clone(),
+        },
+        &a.model,
+        &a.out,
+        &Default::default(),
+    )?;
     println!("wrote {}", a.out.display());
     Ok(())
 }

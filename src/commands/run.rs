@@ -48,7 +48,10 @@ pub fn run(a: &RunArgs) -> Result<()> {
     }
     if std::env::var_os("SERVOSCOPE_STATS").is_some() {
         let st = trace.stats;
-        eprintln!("steps {} rhs {} events {}", st.steps, st.rhs_evals, st.events);
+        eprintln!(
+            "steps {} rhs {} events {}",
+            st.steps, st.rhs_evals, st.events
+        );
     }
     write_trace(&trace, a.out.as_deref())
 }

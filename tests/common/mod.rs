@@ -14,7 +14,10 @@ pub fn shared(sub: &str) -> Option<PathBuf> {
     if p.exists() {
         Some(p)
     } else {
-        eprintln!("skipped: {} is absent (the shared reference material is not next to this checkout)", p.display());
+        eprintln!(
+            "skipped: {} is absent (the shared reference material is not next to this checkout)",
+            p.display()
+        );
         None
     }
 }
@@ -26,7 +29,11 @@ pub fn ddv() -> Model {
 pub fn nrmse(reference: &[f64], sim: &[f64]) -> f64 {
     let n = reference.len().min(sim.len());
     let se: f64 = (0..n).map(|i| (reference[i] - sim[i]).powi(2)).sum();
-    let (lo, hi) = reference.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+    let (lo, hi) = reference
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
     (se / n as f64).sqrt() / (hi - lo)
 }
 

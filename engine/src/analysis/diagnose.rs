@@ -84,7 +84,17 @@ pub struct DiagnoseOptions {
 
 impl Default for DiagnoseOptions {
     fn default() -> Self {
-        DiagnoseOptions { calibrate: FitOptions::default(), fit: FitOptions { max_iterations: 10, tolerance: 1e-4, refresh: 1 }, cross_validate: 2, refine: 2, only: Vec::new() }
+        DiagnoseOptions {
+            calibrate: FitOptions::default(),
+            fit: FitOptions {
+                max_iterations: 10,
+                tolerance: 1e-4,
+                refresh: 1,
+            },
+            cross_validate: 2,
+            refine: 2,
+            only: Vec::new(),
+        }
     }
 }
 
@@ -92,7 +102,12 @@ fn stage(res: &FitResult) -> Stage {
     Stage {
         error: res.after.as_ref().map(|c| c.error).unwrap_or(f64::NAN),
         chi2: res.chi2_after,
-        params: res.params.iter().enumerate().map(|(i, p)| (p.name.clone(), (res.values[i], res.std[i]))).collect(),
+        params: res
+            .params
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (p.name.clone(), (res.values[i], res.std[i])))
+            .collect(),
         comparison: res.after.clone(),
     }
 }
@@ -120,10 +135,26 @@ pub fn fit_model(
 ) -> Result<(FitResult, Vec<FitParam>)> {
     let params = uncertain_params(model, only)?;
     let scope = model.parameters(&Scope::new())?;
-    let obj = Objective { model, registry, base: Scope::new(), exps, sim, noise: noise.clone() };
+    let obj = Objective {
+        model,
+        registry,
+        base: Scope::new(),
+        exps,
+        sim,
+        noise: noise.clone(),
+    };
     let mut start: Vec<f64> = params.iter().map(|p| scope[&p.name]).collect();
     if !starts.is_empty() {
-        let sets: Vec<Vec<f64>> = starts.iter().map(|s| params.iter().zip(&start).map(|(p, v)| s.get(&p.name).copied().unwrap_or(*v)).collect()).collect();
+        let sets: Vec<Vec<f64>> = starts
+            .iter()
+            .map(|s| {
+                params
+                    .iter()
+                    .zip(&start)
+                    .map(|(p, v)| s.get(&p.name).copied().unwrap_or(*v))
+                    .collect()
+            })
+            .collect();
         let best = sets
             .par_iter()
             .map(|v| obj.chi2_at(&params, v))
@@ -141,25 +172,65 @@ pub fn fit_model(
 }
 
 /// Runs the whole diagnosis. `progress` receives short status lines.
-pub fn diagnose(model: &Model, registry: &Registry, catalog: &[Effect], exps: &[Experiment], sim: &Simulation, opts: &DiagnoseOptions, progress: &(dyn Fn(&str) + Sync)) -> Result<Diagnosis> {
+pub fn diagnose(
+    model: &Model,
+    registry: &Registry,
+    catalog: &[Effect],
+    exps: &[Experiment],
+    sim: &Simulation,
+    opts: &DiagnoseOptions,
+    progress: &(dyn Fn(&str) + Sync),
+) -> Result<Diagnosis> {
     if exps.is_empty() {
         return Err(Error::Usage("diagnose needs measurements".into()));
     }
     // Fits judge errors far above the solver's; a looser tolerance halves their cost.
-    let sim = &Simulation { rtol: sim.rtol.max(1e-5), ..sim.clone() };
-    let channels: Vec<String> = model.diagram.outports.iter().map(|o| o.name.clone()).collect();
+    let sim = &Simulation {
+        rtol: sim.rtol.max(1e-5),
+        ..sim.clone()
+    };
+    let channels: Vec<String> = model
+        .diagram
+        .outports
+        .iter()
+        .map(|o| o.name.clone())
+        .collect();
     let noise = noise_map(exps, &channels);
     let n_params_base = uncertain_params(model, None)?.len();
     progress("baseline");
-    let nominal = Objective { model, registry, base: Scope::new(), exps, sim, noise: noise.clone() };
+    let nominal = Objective {
+        model,
+        registry,
+        base: Scope::new(),
+        exps,
+        sim,
+        noise: noise.clone(),
+    };
     let base_cmp = nominal.comparison(&[], &[])?;
-    let baseline = Stage { error: base_cmp.error, chi2: base_cmp.chi2, params: IndexMap::new(), comparison: Some(base_cmp) };
+    let baseline = Stage {
+        error: base_cmp.error,
+        chi2: base_cmp.chi2,
+        params: IndexMap::new(),
+        comparison: Some(base_cmp),
+    };
     progress("calibrating the uncertain parameters");
-    let (cal, _) = fit_model(model, registry, exps, sim, &noise, &opts.calibrate, &[], None)?;
+    let (cal, _) = fit_model(
+        model,
+        registry,
+        exps,
+        sim,
+        &noise,
+        &opts.calibrate,
+        &[],
+        None,
+    )?;
     let calibrated = stage(&cal);
     let n = cal.n_residuals;
     let cal_diagram = with_values(&model.diagram, &cal);
-    let cal_model = Model { diagram: cal_diagram.clone(), source: model.source.clone() };
+    let cal_model = Model {
+        diagram: cal_diagram.clone(),
+        source: model.source.clone(),
+    };
 
     let mut jobs: Vec<(Effect, String)> = Vec::new();
     for e in catalog {
@@ -175,16 +246,42 @@ pub fn diagnose(model: &Model, registry: &Registry, catalog: &[Effect], exps: &[
     let nominal_scope = model.parameters(&Scope::new())?;
     let base_names: Vec<String> = cal.params.iter().map(|p| p.name.clone()).collect();
     // Screening: the effect's own parameters on the calibrated model.
-    let screen_opts = FitOptions { max_iterations: 4, tolerance: 1e-3, refresh: 1 };
+    let screen_opts = FitOptions {
+        max_iterations: 4,
+        tolerance: 1e-3,
+        refresh: 1,
+    };
     let mut candidates: Vec<Candidate> = jobs
         .par_iter()
         .filter_map(|(e, b)| {
             let d = e.apply(&cal_diagram, b).ok()?;
-            let m = Model { diagram: d, source: model.source.clone() };
+            let m = Model {
+                diagram: d,
+                source: model.source.clone(),
+            };
             let names = e.param_names(b);
-            let starts: Vec<Scope> = e.starts.iter().map(|s| names.iter().cloned().zip(s.iter().copied()).collect()).collect();
-            let (res, _) = fit_model(&m, registry, exps, sim, &noise, &screen_opts, &starts, Some(&names)).ok()?;
-            progress(&format!("  {} on {b}: chi2/N {:.3} ({} simulations)", e.id, res.chi2_after / n as f64, res.simulations));
+            let starts: Vec<Scope> = e
+                .starts
+                .iter()
+                .map(|s| names.iter().cloned().zip(s.iter().copied()).collect())
+                .collect();
+            let (res, _) = fit_model(
+                &m,
+                registry,
+                exps,
+                sim,
+                &noise,
+                &screen_opts,
+                &starts,
+                Some(&names),
+            )
+            .ok()?;
+            progress(&format!(
+                "  {} on {b}: chi2/N {:.3} ({} simulations)",
+                e.id,
+                res.chi2_after / n as f64,
+                res.simulations
+            ));
             Some(candidate(e, b, &m, &res, &names, calibrated.chi2, penalty))
         })
         .collect();
@@ -192,7 +289,10 @@ pub fn diagnose(model: &Model, registry: &Registry, catalog: &[Effect], exps: &[
 
     // Refinement: the leading candidates fitted jointly with the uncertain parameters,
     // from the calibrated values or the nominal ones, whichever fits better.
-    let lead: Vec<usize> = (0..candidates.len()).filter(|&i| candidates[i].bic_gain > 0.0).take(opts.refine).collect();
+    let lead: Vec<usize> = (0..candidates.len())
+        .filter(|&i| candidates[i].bic_gain > 0.0)
+        .take(opts.refine)
+        .collect();
     if !lead.is_empty() {
         progress(&format!("refining {} leading candidates", lead.len()));
     }
@@ -202,12 +302,36 @@ pub fn diagnose(model: &Model, registry: &Registry, catalog: &[Effect], exps: &[
             let c = &candidates[i];
             let e = catalog.iter().find(|e| e.id == c.effect).copied();
             let out = e.and_then(|e| {
-                let m = Model { diagram: c.diagram.clone(), source: model.source.clone() };
+                let m = Model {
+                    diagram: c.diagram.clone(),
+                    source: model.source.clone(),
+                };
                 let names = e.param_names(&c.block);
-                let mut from_nominal: Scope = base_names.iter().map(|k| (k.clone(), nominal_scope[k])).collect();
+                let mut from_nominal: Scope = base_names
+                    .iter()
+                    .map(|k| (k.clone(), nominal_scope[k]))
+                    .collect();
                 from_nominal.extend(c.params.iter().map(|(k, v)| (k.clone(), v.0)));
-                let (res, _) = fit_model(&m, registry, exps, sim, &noise, &opts.fit, &[Scope::new(), from_nominal], None).ok()?;
-                Some(candidate(&e, &c.block, &m, &res, &names, calibrated.chi2, penalty))
+                let (res, _) = fit_model(
+                    &m,
+                    registry,
+                    exps,
+                    sim,
+                    &noise,
+                    &opts.fit,
+                    &[Scope::new(), from_nominal],
+                    None,
+                )
+                .ok()?;
+                Some(candidate(
+                    &e,
+                    &c.block,
+                    &m,
+                    &res,
+                    &names,
+                    calibrated.chi2,
+                    penalty,
+                ))
             });
             (i, out)
         })
@@ -227,14 +351,41 @@ pub fn diagnose(model: &Model, registry: &Registry, catalog: &[Effect], exps: &[
         progress("cross-validating the leading candidates");
     }
     if let Some((fa, fb)) = &folds {
-        let base_test = cross_chi2(&cal_model, registry, exps, fa, fb, sim, &noise, &FitOptions { max_iterations: 6, tolerance: 1e-3, refresh: 4 })?;
-        let lead: Vec<usize> = (0..candidates.len()).filter(|&i| candidates[i].bic_gain > 0.0).take(opts.cross_validate).collect();
-        let cv_opts = FitOptions { max_iterations: 6, tolerance: 1e-3, refresh: 4 };
+        let base_test = cross_chi2(
+            &cal_model,
+            registry,
+            exps,
+            fa,
+            fb,
+            sim,
+            &noise,
+            &FitOptions {
+                max_iterations: 6,
+                tolerance: 1e-3,
+                refresh: 4,
+            },
+        )?;
+        let lead: Vec<usize> = (0..candidates.len())
+            .filter(|&i| candidates[i].bic_gain > 0.0)
+            .take(opts.cross_validate)
+            .collect();
+        let cv_opts = FitOptions {
+            max_iterations: 6,
+            tolerance: 1e-3,
+            refresh: 4,
+        };
         let gains: Vec<(usize, Option<f64>)> = lead
             .par_iter()
             .map(|&i| {
-                let m = Model { diagram: candidates[i].diagram.clone(), source: model.source.clone() };
-                let k = catalog.iter().find(|e| e.id == candidates[i].effect).map(|e| e.params.len()).unwrap_or(1) as f64;
+                let m = Model {
+                    diagram: candidates[i].diagram.clone(),
+                    source: model.source.clone(),
+                };
+                let k = catalog
+                    .iter()
+                    .find(|e| e.id == candidates[i].effect)
+                    .map(|e| e.params.len())
+                    .unwrap_or(1) as f64;
                 let test = cross_chi2(&m, registry, exps, fa, fb, sim, &noise, &cv_opts).ok();
                 (i, test.map(|t| base_test - t - k * penalty * 0.5))
             })
@@ -247,20 +398,47 @@ pub fn diagnose(model: &Model, registry: &Registry, catalog: &[Effect], exps: &[
         c.significant = c.bic_gain > 0.0 && c.cv_gain.map(|g| g > 0.0).unwrap_or(folds.is_none());
         c.evidence = evidence(c, &calibrated);
     }
-    candidates.sort_by(|a, b| (b.significant, b.bic_gain).partial_cmp(&(a.significant, a.bic_gain)).unwrap_or(std::cmp::Ordering::Equal));
-    let verdict = candidates.first().filter(|c| c.significant).map(|c| c.effect.clone()).unwrap_or_else(|| "none".into());
+    candidates.sort_by(|a, b| {
+        (b.significant, b.bic_gain)
+            .partial_cmp(&(a.significant, a.bic_gain))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    let verdict = candidates
+        .first()
+        .filter(|c| c.significant)
+        .map(|c| c.effect.clone())
+        .unwrap_or_else(|| "none".into());
     let _ = n_params_base;
-    Ok(Diagnosis { baseline, calibrated, candidates, verdict, n_residuals: n, calibrated_diagram: cal_diagram })
+    Ok(Diagnosis {
+        baseline,
+        calibrated,
+        candidates,
+        verdict,
+        n_residuals: n,
+        calibrated_diagram: cal_diagram,
+    })
 }
 
-fn candidate(e: &Effect, block: &str, m: &Model, res: &FitResult, names: &[String], chi2_calibrated: f64, penalty: f64) -> Candidate {
+fn candidate(
+    e: &Effect,
+    block: &str,
+    m: &Model,
+    res: &FitResult,
+    names: &[String],
+    chi2_calibrated: f64,
+    penalty: f64,
+) -> Candidate {
     let st = stage(res);
     Candidate {
         effect: e.id.to_string(),
         block: block.to_string(),
         error: st.error,
         chi2: st.chi2,
-        params: st.params.into_iter().filter(|(p, _)| names.contains(p)).collect(),
+        params: st
+            .params
+            .into_iter()
+            .filter(|(p, _)| names.contains(p))
+            .collect(),
         bic_gain: chi2_calibrated - res.chi2_after - e.params.len() as f64 * penalty,
         cv_gain: None,
         significant: false,
@@ -282,31 +460,77 @@ fn fold_split(exps: &[Experiment]) -> Option<(Vec<usize>, Vec<usize>)> {
 
 /// Held-out chi-square: fit on one fold, test on the other, both ways.
 #[allow(clippy::too_many_arguments)]
-fn cross_chi2(model: &Model, registry: &Registry, exps: &[Experiment], fa: &[usize], fb: &[usize], sim: &Simulation, noise: &super::fit::NoiseMap, opts: &FitOptions) -> Result<f64> {
-    let pick = |idx: &[usize]| -> Vec<Experiment> { idx.iter().map(|&i| exps[i].clone()).collect() };
+fn cross_chi2(
+    model: &Model,
+    registry: &Registry,
+    exps: &[Experiment],
+    fa: &[usize],
+    fb: &[usize],
+    sim: &Simulation,
+    noise: &super::fit::NoiseMap,
+    opts: &FitOptions,
+) -> Result<f64> {
+    let pick =
+        |idx: &[usize]| -> Vec<Experiment> { idx.iter().map(|&i| exps[i].clone()).collect() };
     let (ea, eb) = (pick(fa), pick(fb));
     let mut total = 0.0;
     for (train, test) in [(&ea, &eb), (&eb, &ea)] {
         let (res, params) = fit_model(model, registry, train, sim, noise, opts, &[], None)?;
-        let obj = Objective { model, registry, base: Scope::new(), exps: test, sim, noise: noise.clone() };
-        total += obj.chi2_at(&params, &res.values).ok_or_else(|| Error::Usage("held-out simulation failed".into()))?;
+        let obj = Objective {
+            model,
+            registry,
+            base: Scope::new(),
+            exps: test,
+            sim,
+            noise: noise.clone(),
+        };
+        total += obj
+            .chi2_at(&params, &res.values)
+            .ok_or_else(|| Error::Usage("held-out simulation failed".into()))?;
     }
     Ok(total)
 }
 
 /// Which experiments and channels the candidate repairs, with its parameters.
 fn evidence(c: &Candidate, calibrated: &Stage) -> String {
-    let (Some(after), Some(before)) = (&c.comparison, &calibrated.comparison) else { return String::new() };
+    let (Some(after), Some(before)) = (&c.comparison, &calibrated.comparison) else {
+        return String::new();
+    };
     let mut fixes: Vec<(f64, String)> = Vec::new();
     for (ea, eb) in after.experiments.iter().zip(&before.experiments) {
         for (ca, cb) in ea.channels.iter().zip(&eb.channels) {
             if cb.chi2 > 0.0 && ca.chi2 < 0.7 * cb.chi2 && cb.chi2 / cb.n.max(1) as f64 > 1.5 {
-                fixes.push((cb.chi2 - ca.chi2, format!("{} {} ({:.3} % -> {:.3} %)", ea.name, ca.channel, 100.0 * cb.nrmse, 100.0 * ca.nrmse)));
+                fixes.push((
+                    cb.chi2 - ca.chi2,
+                    format!(
+                        "{} {} ({:.3} % -> {:.3} %)",
+                        ea.name,
+                        ca.channel,
+                        100.0 * cb.nrmse,
+                        100.0 * ca.nrmse
+                    ),
+                ));
             }
         }
     }
     fixes.sort_by(|a, b| b.0.total_cmp(&a.0));
-    let repairs = if fixes.is_empty() { "repairs no channel clearly".to_string() } else { format!("repairs {}", fixes.iter().take(4).map(|f| f.1.as_str()).collect::<Vec<_>>().join(", ")) };
-    let params: Vec<String> = c.params.iter().map(|(k, (v, s))| format!("{k} = {v:.4e} +- {s:.2e}")).collect();
+    let repairs = if fixes.is_empty() {
+        "repairs no channel clearly".to_string()
+    } else {
+        format!(
+            "repairs {}",
+            fixes
+                .iter()
+                .take(4)
+                .map(|f| f.1.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    };
+    let params: Vec<String> = c
+        .params
+        .iter()
+        .map(|(k, (v, s))| format!("{k} = {v:.4e} +- {s:.2e}"))
+        .collect();
     format!("{repairs}; {}", params.join(", "))
 }

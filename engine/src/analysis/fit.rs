@@ -25,7 +25,12 @@ pub struct FitParam {
 
 impl FitParam {
     pub fn new(name: &str, lo: f64, hi: f64) -> Self {
-        FitParam { name: name.into(), lo, hi, log: lo > 0.0 && hi / lo >= 100.0 }
+        FitParam {
+            name: name.into(),
+            lo,
+            hi,
+            log: lo > 0.0 && hi / lo >= 100.0,
+        }
     }
     /// SI value of normalised coordinate z in [0, 1].
     pub fn value(&self, z: f64) -> f64 {
@@ -38,7 +43,11 @@ impl FitParam {
     }
     /// Normalised coordinate of an SI value (clamped into the bounds).
     pub fn coordinate(&self, v: f64) -> f64 {
-        let z = if self.log { (v.max(self.lo) / self.lo).ln() / (self.hi / self.lo).ln() } else { (v - self.lo) / (self.hi - self.lo) };
+        let z = if self.log {
+            (v.max(self.lo) / self.lo).ln() / (self.hi / self.lo).ln()
+        } else {
+            (v - self.lo) / (self.hi - self.lo)
+        };
         z.clamp(0.0, 1.0)
     }
     /// d value / d z at v (for uncertainties).
@@ -223,7 +232,10 @@ impl Objective<'_> {
 
     /// Chi-square at a parameter set (None when a simulation fails).
     pub fn chi2_at(&self, params: &[FitParam], values: &[f64]) -> Option<f64> {
-        self.residuals_many(params, &[values.to_vec()]).pop().flatten().map(|r| chi2(&r))
+        self.residuals_many(params, &[values.to_vec()])
+            .pop()
+            .flatten()
+            .map(|r| chi2(&r))
     }
 
     /// Comparison at a parameter set, with the fit's noise levels.
@@ -289,7 +301,10 @@ pub fn fit(
         progress(it, cost);
         if since_fd >= opts.refresh.max(1) {
             // Forward-difference Jacobian, one perturbed parameter set per column.
-            let h: Vec<f64> = z.iter().map(|zi| if *zi > 0.999 { -1e-4 } else { 1e-4 }).collect();
+            let h: Vec<f64> = z
+                .iter()
+                .map(|zi| if *zi > 0.999 { -1e-4 } else { 1e-4 })
+                .collect();
             let sets: Vec<Vec<f64>> = (0..p)
                 .map(|j| {
                     let mut zz = z.clone();

@@ -156,12 +156,15 @@ fn channel_fit(
     }
 }
 
+/// A fixed noise level per channel name (None: estimate it from the data).
+pub type NoiseOf<'a> = dyn Fn(&str) -> Option<f64> + 'a;
+
 /// Compares a simulated trace with the experiment's measured columns (the outports that
 /// have one). `noise` optionally fixes the noise level per channel name.
 pub fn compare_trace(
     exp: &Experiment,
     trace: &Trace,
-    noise: Option<&dyn Fn(&str) -> Option<f64>>,
+    noise: Option<&NoiseOf<'_>>,
 ) -> ExperimentFit {
     let mut fit = ExperimentFit {
         name: exp.name.clone(),
