@@ -6,7 +6,7 @@ use crate::args::{ApplyArgs, DiagnoseArgs};
 use servoscope_blocks::effects::{catalog, effect};
 use servoscope_engine::analysis::diagnose::{fit_model, with_values};
 use servoscope_engine::analysis::fit::noise_map;
-use servoscope_engine::analysis::{diagnose as run_diagnose, DiagnoseOptions, Diagnosis};
+use servoscope_engine::analysis::{diagnose as run_diagnose, DiagnoseOptions, Diagnosis, FitOptions};
 use servoscope_engine::experiment::Model;
 use servoscope_engine::{Error, Result};
 use std::sync::Mutex;
@@ -207,7 +207,7 @@ pub fn apply(a: &ApplyArgs) -> Result<()> {
         &exps,
         &sim,
         &noise,
-        &DiagnoseOptions::default().fit,
+        &FitOptions::default(),
         &starts,
         None,
     )?;
