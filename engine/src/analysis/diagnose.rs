@@ -184,11 +184,6 @@ pub fn diagnose(
     if exps.is_empty() {
         return Err(Error::Usage("diagnose needs measurements".into()));
     }
-    // Fits judge errors far above the solver's; a looser tolerance halves their cost.
-    let sim = &Simulation {
-        rtol: sim.rtol.max(1e-5),
-        ..sim.clone()
-    };
     let channels: Vec<String> = model
         .diagram
         .outports

@@ -1,0 +1,216 @@
+//! Speed figures of Servoscope, each with its ratio to a baseline measured in the same
+//! run (machines are noisy; ratios travel). `cargo bench` prints them; BENCHMARKS.md
+//! records them.
+//!
+//! 1. ddv_actuator, RK4 at 12 kHz over the 8 s large sweep: engine against a
+//!    hand-written implementation of the same equations (below, bench code only).
+//! 2. The same model with the default stiff solver over the six reference experiments.
+//! 3. Scaling: one model holding N independent actuators (N = 1, 10, 100).
+//! 4. Compiling a 10 000-block model.
+//! 5. diagnose on a reference case (when ../shared is present), 1 and 2 threads.
+
+use servoscope_engine::diagram::{BlockDef, Diagram, Wire};
+use servoscope_engine::experiment::{run_compiled, Experiment, Model};
+use servoscope_engine::expr::Scope;
+use servoscope_engine::synth::{reference_inputs, REFERENCE_EXPERIMENTS};
+use servoscope_engine::Series;
+use std::time::Instant;
+
+fn ddv() -> Model {
+    Model::load(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/models/ddv_actuator.ron"))).unwrap()
+}
+
+/// Best of `n` wall times of `f`, in seconds.
+fn best_of(n: usize, mut f: impl FnMut()) -> f64 {
+    (0..n)
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The reference actuator's equations written out by hand, RK4 at fixed step, inputs
+/// read by linear interpolation, outputs at the 1 kHz sample times.
+fn hand_written(x_cmd: &mut Series, t_end: f64, h: f64) -> Vec<f64> {
+    const PS: f64 = 6.895e6;
+    let (rho, beta, cd, dp_tr, w) = (850.0f64, 1.2e9, 0.67, 1.0e3, 4.0e-3);
+    let (kfs, wn, zeta, tau_p) = (5.0e-5, 2.0 * std::f64::consts::PI * 25.0, 0.7, 1.0 / (2.0 * std::f64::consts::PI * 40.0));
+    let (u_max, kp, ap, v0, m, b) = (10.0, 4000.0, 1.3e-3, 8.0e-5, 20.0, 800.0);
+    let k = cd * (2.0f64 / rho).sqrt();
+    let orifice = |a: f64, dp: f64| k * a * dp / (dp * dp + dp_tr * dp_tr).sqrt().sqrt();
+    // state: F, xv, vs, pa, pb, x, v
+    let f = |xc: f64, s: &[f64; 7]| -> [f64; 7] {
+        let u = (kp * (xc - s[5])).clamp(-u_max, u_max);
+        let (xv, pa, pb) = (s[1], s[3], s[4]);
+        let a = w * xv.abs();
+        let (qa, qb) = if xv >= 0.0 { (orifice(a, PS - pa), -orifice(a, pb)) } else { (-orifice(a, pa), orifice(a, PS - pb)) };
+        [
+            (u - s[0]) / tau_p,
+            s[2],
+            wn * wn * (kfs * s[0] - xv) - 2.0 * zeta * wn * s[2],
+            beta / (v0 + ap * s[5]) * (qa - ap * s[6]),
+            beta / (v0 - ap * s[5]) * (qb + ap * s[6]),
+            s[6],
+            (ap * (pa - pb) - b * s[6]) / m,
+        ]
+    };
+    let mut s = [0.0, 0.0, 0.0, PS / 2.0, PS / 2.0, 0.0, 0.0];
+    let steps = (t_end / h).round() as usize;
+    let per_sample = (1e-3 / h).round() as usize;
+    let mut out = Vec::with_capacity(steps / per_sample + 1);
+    out.push(s[5]);
+    for i in 0..steps {
+        let t = i as f64 * h;
+        let (x0, xm, x1) = (x_cmd.at(t), x_cmd.at(t + 0.5 * h), x_cmd.at(t + h));
+        let k1 = f(x0, &s);
+        let s2: [f64; 7] = std::array::from_fn(|j| s[j] + 0.5 * h * k1[j]);
+        let k2 = f(xm, &s2);
+        let s3: [f64; 7] = std::array::from_fn(|j| s[j] + 0.5 * h * k2[j]);
+        let k3 = f(xm, &s3);
+        let s4: [f64; 7] = std::array::from_fn(|j| s[j] + h * k3[j]);
+        let k4 = f(x1, &s4);
+        for j in 0..7 {
+            s[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+        }
+        if (i + 1) % per_sample == 0 {
+            out.push(s[5]);
+        }
+    }
+    out
+}
+
+fn reference_experiments() -> Vec<Experiment> {
+    REFERENCE_EXPERIMENTS
+        .iter()
+        .map(|n| Experiment { name: n.to_string(), table: reference_inputs(n).unwrap(), overrides: Scope::new() })
+        .collect()
+}
+
+fn bench_rk4_against_hand_written() {
+    let model = ddv();
+    let reg = servoscope_blocks::registry();
+    let table = reference_inputs("sweep_large").unwrap();
+    let h = 1.0 / 12000.0;
+    let mut sim = model.diagram.simulation.clone();
+    sim.solver = "rk4".into();
+    sim.dt = Some(h);
+    let mut x_engine = Vec::new();
+    let engine = best_of(5, || {
+        let mut c = model.compile(&reg, &Scope::new()).unwrap();
+        let tr = run_compiled(&mut c, &table, &sim, &[], &mut |_| true).unwrap();
+        x_engine = tr.channel("x").unwrap().to_vec();
+    });
+    let mut x_hand = Vec::new();
+    let hand = best_of(5, || {
+        let mut s = Series::new(table.time.clone(), table.column("x_cmd").unwrap().to_vec());
+        x_hand = hand_written(&mut s, 8.0, h);
+    });
+    let diff = x_engine.iter().zip(&x_hand).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    println!("1. ddv_actuator RK4 12 kHz, 8 s sweep_large");
+    println!("   hand-written {:.1} ms, engine {:.1} ms: ratio engine/hand {:.2} (target <= 1.5)", hand * 1e3, engine * 1e3, engine / hand);
+    println!("   engine faster than real time: {:.0}x (target >= 150); max |x_engine - x_hand| = {diff:.2e} m", 8.0 / engine);
+}
+
+fn bench_stiff_six_experiments() {
+    let model = ddv();
+    let reg = servoscope_blocks::registry();
+    let exps = reference_experiments();
+    let sim = model.diagram.simulation.clone();
+    let total_sim: f64 = exps.iter().map(|e| e.table.time[e.table.len() - 1]).sum();
+    let t = best_of(3, || {
+        for e in &exps {
+            let mut c = model.compile(&reg, &Scope::new()).unwrap();
+            run_compiled(&mut c, &e.table, &sim, &[], &mut |_| true).unwrap();
+        }
+    });
+    println!("2. ddv_actuator, default stiff solver, six reference experiments ({total_sim:.1} s simulated)");
+    println!("   {:.3} s in total (target < 0.2 s), {:.0}x faster than real time", t, total_sim / t);
+}
+
+/// A model of `n` independent reference actuators, each a subsystem instance.
+fn many(n: usize) -> Model {
+    let base = ddv().diagram;
+    let mut d = Diagram { name: format!("{n} actuators"), parameters: base.parameters.clone(), simulation: base.simulation.clone(), ..Diagram::default() };
+    let mut inner = base.clone();
+    inner.parameters.clear();
+    let inline = Box::new(Diagram { parameters: base.parameters.clone(), ..inner });
+    for i in 0..n {
+        let mut b = BlockDef::new("subsystem");
+        b.inline = Some(inline.clone());
+        d.blocks.insert(format!("act{i}"), b);
+        d.blocks.insert(format!("cmd{i}"), BlockDef::new("step").with("t0", 0.01).with("after", 1e-3).with("quantity", "position"));
+        d.blocks.insert(format!("load{i}"), BlockDef::new("constant").with("quantity", "force"));
+        d.wires.push(Wire::new(&format!("cmd{i}.y"), &[&format!("act{i}.x_cmd")]));
+        d.wires.push(Wire::new(&format!("load{i}.y"), &[&format!("act{i}.f_load")]));
+    }
+    Model::from_diagram(d)
+}
+
+fn bench_scaling() {
+    let reg = servoscope_blocks::registry();
+    println!("3. scaling: one model of N independent actuators, stiff solver, 0.2 s step");
+    let mut per1 = 0.0;
+    for n in [1usize, 10, 100] {
+        let m = many(n);
+        let sim = m.diagram.simulation.clone();
+        let t = best_of(if n == 100 { 1 } else { 3 }, || {
+            let mut c = m.compile(&reg, &Scope::new()).unwrap();
+            let spec = servoscope_engine::RunSpec { t_start: 0.0, t_end: 0.2, ..Default::default() };
+            let mut inputs = servoscope_engine::Inputs::none(&c);
+            servoscope_engine::simulate(&mut c, &sim, &mut inputs, &spec, &mut |_| true).unwrap();
+        });
+        let per = t / n as f64;
+        if n == 1 {
+            per1 = per;
+        }
+        println!("   N = {n:>3}: {:.1} ms, per actuator {:.2} ms, ratio to N = 1: {:.2} (target within 1.2)", t * 1e3, per * 1e3, per / per1);
+    }
+    let m = many(1250); // 8 blocks each: 10 000 blocks
+    let t = best_of(1, || {
+        let c = m.compile(&reg, &Scope::new()).unwrap();
+        assert!(c.blocks().len() >= 10_000);
+    });
+    println!("4. compiling a 10 000-block model: {:.3} s (target < 1 s)", t);
+}
+
+fn bench_diagnose() {
+    let dir = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/cases/p5_overlap"));
+    if !dir.exists() {
+        println!("5. diagnose: skipped ({} absent)", dir.display());
+        return;
+    }
+    let model = ddv();
+    let reg = servoscope_blocks::registry();
+    let exps: Vec<Experiment> = REFERENCE_EXPERIMENTS.iter().map(|n| Experiment::from_file(&dir.join(format!("{n}.csv")), &[]).unwrap()).collect();
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let t = Instant::now();
+        let d = pool.install(|| {
+            servoscope_engine::analysis::diagnose(&model, &reg, &servoscope_blocks::effects::catalog(), &exps, &model.diagram.simulation, &Default::default(), &|_| {}).unwrap()
+        });
+        (t.elapsed().as_secs_f64(), d.verdict)
+    };
+    let (t2, v2) = run(2);
+    let (t1, v1) = run(1);
+    println!("5. diagnose p5_overlap, whole catalog: 2 threads {t2:.1} s (target < 60 s), 1 thread {t1:.1} s: speed-up {:.2}; verdicts {v2} / {v1}", t1 / t2);
+}
+
+fn main() {
+    let only: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with('-')).collect();
+    let want = |k: &str| only.is_empty() || only.iter().any(|o| o == k);
+    println!("servoscope benchmarks ({} cores available)", std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    if want("rk4") {
+        bench_rk4_against_hand_written();
+    }
+    if want("stiff") {
+        bench_stiff_six_experiments();
+    }
+    if want("scaling") {
+        bench_scaling();
+    }
+    if want("diagnose") {
+        bench_diagnose();
+    }
+}
