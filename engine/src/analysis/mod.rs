@@ -1,6 +1,8 @@
 //! Analysis: pure functions from (model, experiments) to numbers and series. They hold
 //! no state and print nothing; the CLI and the editor present their results.
 
+pub mod freq;
 pub mod metrics;
+pub mod whiteness;
 
 pub use metrics::{compare, compare_trace, noise_level, ChannelFit, Comparison, ExperimentFit};
