@@ -2,6 +2,7 @@
 //! no state and print nothing; the CLI and the editor present their results.
 
 pub mod freq;
+pub mod linearize;
 pub mod metrics;
 pub mod whiteness;
 
