@@ -1,6 +1,7 @@
 //! Analysis: pure functions from (model, experiments) to numbers and series. They hold
 //! no state and print nothing; the CLI and the editor present their results.
 
+pub mod arx;
 pub mod freq;
 pub mod linearize;
 pub mod metrics;
