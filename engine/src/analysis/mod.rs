@@ -5,6 +5,7 @@ pub mod arx;
 pub mod freq;
 pub mod linearize;
 pub mod metrics;
+pub mod regions;
 pub mod whiteness;
 
 pub use metrics::{compare, compare_trace, noise_level, ChannelFit, Comparison, ExperimentFit};
