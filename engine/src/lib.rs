@@ -17,6 +17,7 @@ pub mod io;
 pub mod load;
 pub mod params;
 pub mod registry;
+pub mod report;
 pub mod simulate;
 pub mod solver;
 pub mod suggest;
