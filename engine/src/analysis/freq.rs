@@ -17,7 +17,13 @@ pub struct Frf {
     pub phase: Vec<f64>,
     /// Magnitude-squared coherence in [0, 1] (1 for analytic responses).
     pub coherence: Vec<f64>,
+    /// Segments averaged (0 for an analytic response). The coherence of few averages is
+    /// biased towards 1 (exactly 1 for one segment): use 8 or more.
+    pub averages: usize,
 }
+
+/// Fewest averages for which [`Frf::gate`] trusts the coherence.
+pub const MIN_AVERAGES: usize = 4;
 
 impl Frf {
     /// Number of frequency bins.
@@ -49,18 +55,23 @@ impl Frf {
             mag: h[..n].iter().map(|z| z.norm()).collect(),
             phase,
             coherence: vec![1.0; n],
+            averages: 0,
         }
     }
-    /// The bins whose coherence is at least `min_coherence` (e.g. 0.9 or 0.95).
+    /// The bins whose coherence is at least `min_coherence` (e.g. 0.9 or 0.95). An
+    /// estimate of fewer than [`MIN_AVERAGES`] segments keeps no bin: its coherence
+    /// says nothing.
     pub fn gate(&self, min_coherence: f64) -> Frf {
+        let trusted = self.averages == 0 || self.averages >= MIN_AVERAGES;
         let keep: Vec<usize> = (0..self.len())
-            .filter(|&k| self.coherence[k] >= min_coherence)
+            .filter(|&k| trusted && self.coherence[k] >= min_coherence)
             .collect();
         Frf {
             freq: keep.iter().map(|&k| self.freq[k]).collect(),
             mag: keep.iter().map(|&k| self.mag[k]).collect(),
             phase: keep.iter().map(|&k| self.phase[k]).collect(),
             coherence: keep.iter().map(|&k| self.coherence[k]).collect(),
+            averages: self.averages,
         }
     }
     /// The bins with `f_lo <= f <= f_hi`.
@@ -73,6 +84,7 @@ impl Frf {
             mag: keep.iter().map(|&k| self.mag[k]).collect(),
             phase: keep.iter().map(|&k| self.phase[k]).collect(),
             coherence: keep.iter().map(|&k| self.coherence[k]).collect(),
+            averages: self.averages,
         }
     }
 }
@@ -100,6 +112,7 @@ pub fn hann(n: usize) -> Vec<f64> {
 
 /// Welch-averaged auto and cross spectra (unscaled: only their ratios are used).
 struct Spectra {
+    segments: usize,
     suu: Vec<f64>,
     syy: Vec<f64>,
     suy: Vec<Complex64>,
@@ -121,6 +134,7 @@ fn welch(input: &[f64], output: &[f64], nseg: usize) -> Option<Spectra> {
     let fft = FftPlanner::<f64>::new().plan_fft_forward(nseg);
     let nb = nseg / 2 + 1;
     let mut s = Spectra {
+        segments: 0,
         suu: vec![0.0; nb],
         syy: vec![0.0; nb],
         suy: vec![Complex64::new(0.0, 0.0); nb],
@@ -146,6 +160,7 @@ fn welch(input: &[f64], output: &[f64], nseg: usize) -> Option<Spectra> {
             s.suy[k] += bu[k].conj() * by[k];
         }
         start += step;
+        s.segments += 1;
     }
     Some(s)
 }
@@ -162,7 +177,10 @@ pub fn frf(input: &[f64], output: &[f64], fs: f64, nseg: usize) -> Frf {
         return Frf::default();
     }
     let peak = s.suu.iter().cloned().fold(0.0, f64::max);
-    let mut out = Frf::default();
+    let mut out = Frf {
+        averages: s.segments,
+        ..Frf::default()
+    };
     let mut raw_phase = Vec::new();
     for k in 1..s.suu.len() {
         if s.suu[k].is_nan() || s.suu[k] <= 1e-14 * peak {
@@ -338,8 +356,13 @@ pub(crate) mod tests {
         assert!(mean_c < 0.9, "{mean_c}");
         // the low-frequency bins, where the filter passes, keep a high coherence
         assert!(r.coherence[0] > 0.9, "{}", r.coherence[0]);
+        assert_eq!(r.averages, 63);
         let g = r.gate(0.9);
         assert!(!g.is_empty() && g.len() < r.len());
+        // two segments: coherence near 1 everywhere, and not trusted
+        let two = frf(&u[..1024], &y[..1024], 1000.0, 512);
+        assert_eq!(two.averages, 3);
+        assert!(two.gate(0.9).is_empty());
         assert!(g.coherence.iter().all(|&c| c >= 0.9));
     }
 

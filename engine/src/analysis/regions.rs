@@ -11,7 +11,7 @@
 //! residual stands above the noise.
 
 use crate::analysis::freq::hann;
-use crate::analysis::metrics::ExperimentFit;
+use crate::analysis::metrics::{ChannelFit, ExperimentFit};
 use crate::units::Quantity;
 use rustfft::num_complex::Complex64;
 use rustfft::FftPlanner;
@@ -42,6 +42,8 @@ pub struct RegionOptions {
     pub spool_null: f64,
     /// Most regions returned per experiment (time windows: at most 3 per channel).
     pub max_regions: usize,
+    /// Noise levels (channel, SI) that replace the ones estimated from the data.
+    pub noise: Vec<(String, f64)>,
 }
 
 impl Default for RegionOptions {
@@ -49,7 +51,7 @@ impl Default for RegionOptions {
         RegionOptions {
             window: 0.1,
             min_ratio: 1.5,
-            noise_factor: 2.0,
+            noise_factor: 1.5,
             min_fraction: 0.02,
             large_amplitude: 0.5,
             small_amplitude: 0.2,
@@ -58,6 +60,7 @@ impl Default for RegionOptions {
             high_load: 0.5,
             spool_null: 0.1,
             max_regions: 20,
+            noise: Vec::new(),
         }
     }
 }
@@ -108,6 +111,14 @@ pub struct Region {
     pub fraction: f64,
     /// A plain sentence.
     pub text: String,
+}
+
+/// The noise level of a channel: the override in `opts`, else the estimate.
+fn noise_of(opts: &RegionOptions, ch: &ChannelFit) -> f64 {
+    opts.noise
+        .iter()
+        .find(|(n, _)| *n == ch.channel)
+        .map_or(ch.noise, |(_, v)| *v)
 }
 
 fn fmt_ratio(r: f64) -> String {
@@ -286,7 +297,7 @@ fn conditions(
         let vmax = peak_abs(&v);
         // the speed must stand clear of the differentiated noise
         let h = (0.0025 / dt).round().max(1.0);
-        let v_noise = std::f64::consts::SQRT_2 * fit.channels[p].noise
+        let v_noise = std::f64::consts::SQRT_2 * noise_of(opts, &fit.channels[p])
             / (2.0 * h + 1.0).sqrt()
             / (2.0 * h * dt);
         if vmax > 20.0 * v_noise && vmax.is_finite() {
@@ -337,7 +348,7 @@ fn conditions(
             .map(|(a, b)| a - b)
             .collect();
         let pmax = peak_abs(&pl);
-        if pmax > 10.0 * (fit.channels[a].noise + fit.channels[b].noise) {
+        if pmax > 10.0 * (noise_of(opts, &fit.channels[a]) + noise_of(opts, &fit.channels[b])) {
             out.push(Condition {
                 kind: RegionKind::HighLoadPressure,
                 mask: pl.iter().map(|p| p.abs() > opts.high_load * pmax).collect(),
@@ -348,7 +359,7 @@ fn conditions(
     if let Some(s) = find("xv") {
         let xv = &fit.measured[s][..n];
         let xmax = peak_abs(xv);
-        if xmax > 10.0 * fit.channels[s].noise {
+        if xmax > 10.0 * noise_of(opts, &fit.channels[s]) {
             out.push(Condition {
                 kind: RegionKind::SpoolNearNull,
                 mask: xv
@@ -393,7 +404,7 @@ fn band_regions(
         return Vec::new();
     }
     let ch = &fit.channels[c];
-    let noise = ch.noise;
+    let noise = noise_of(opts, ch);
     let w = hann(n);
     let sw2: f64 = w.iter().map(|v| v * v).sum();
     let fft = FftPlanner::<f64>::new().plan_fft_forward(n);
@@ -529,7 +540,7 @@ fn time_regions(
     let mut flagged = vec![false; nwin];
     for (i, f) in flagged.iter_mut().enumerate() {
         let mask: Vec<bool> = (0..n).map(|k| k / w == i).collect();
-        *f = split(e, &mask, ch.noise, opts).is_some();
+        *f = split(e, &mask, noise_of(opts, ch), opts).is_some();
     }
     let mut out = Vec::new();
     let mut i = 0;
@@ -544,7 +555,7 @@ fn time_regions(
         }
         let (k0, k1) = (s * w, if i == nwin { n } else { i * w });
         let mask: Vec<bool> = (0..n).map(|k| k >= k0 && k < k1).collect();
-        if let Some(sp) = split(e, &mask, ch.noise, opts) {
+        if let Some(sp) = split(e, &mask, noise_of(opts, ch), opts) {
             let (t0, t1) = (fit.time[k0], fit.time[k1 - 1]);
             out.push(Region {
                 experiment: fit.name.clone(),
@@ -556,7 +567,7 @@ fn time_regions(
                 ratio: sp.ratio,
                 rms: sp.rms,
                 rms_rest: sp.rms_rest,
-                noise: ch.noise,
+                noise: noise_of(opts, ch),
                 fraction: sp.fraction,
                 text: format!(
                     "{} error {} larger in {t0:.2}-{t1:.2} s of {}",
@@ -607,7 +618,7 @@ pub fn failure_regions(
         }
         let ch = &fit.channels[c];
         for cond in &conds {
-            if let Some(sp) = split(&e, &cond.mask, ch.noise, opts) {
+            if let Some(sp) = split(&e, &cond.mask, noise_of(opts, ch), opts) {
                 let sp_t = spans(&fit.time[..n_all], &cond.mask, 50);
                 out.push(Region {
                     experiment: fit.name.clone(),
@@ -619,7 +630,7 @@ pub fn failure_regions(
                     ratio: sp.ratio,
                     rms: sp.rms,
                     rms_rest: sp.rms_rest,
-                    noise: ch.noise,
+                    noise: noise_of(opts, ch),
                     fraction: sp.fraction,
                     text: format!(
                         "{} error {} larger {} in {}",
@@ -657,7 +668,7 @@ pub fn experiment_regions(fits: &[ExperimentFit], opts: &RegionOptions) -> Vec<R
             }
             let rest = others.iter().sum::<f64>() / others.len() as f64;
             let ratio = ch.nrmse / rest.max(f64::MIN_POSITIVE);
-            if ratio > opts.min_ratio && ch.rms > opts.noise_factor * ch.noise {
+            if ratio > opts.min_ratio && ch.rms > opts.noise_factor * noise_of(opts, ch) {
                 out.push(Region {
                     experiment: fit.name.clone(),
                     channel: ch.channel.clone(),
@@ -668,7 +679,7 @@ pub fn experiment_regions(fits: &[ExperimentFit], opts: &RegionOptions) -> Vec<R
                     ratio,
                     rms: ch.rms,
                     rms_rest: f64::NAN,
-                    noise: ch.noise,
+                    noise: noise_of(opts, ch),
                     fraction: 1.0,
                     text: format!(
                         "{} error {} larger in {} than in the other experiments (NRMSE {:.2} % vs {:.2} %)",
@@ -696,7 +707,6 @@ pub fn rank(mut regions: Vec<Region>, max: usize) -> Vec<Region> {
 pub(crate) mod tests {
     use super::*;
     use crate::analysis::freq::tests::gauss;
-    use crate::analysis::metrics::ChannelFit;
     use std::f64::consts::PI;
 
     fn channel(name: &str, q: Quantity, sim: &[f64], meas: &[f64], noise: f64) -> ChannelFit {
@@ -791,6 +801,12 @@ pub(crate) mod tests {
         assert!(band.ratio > 5.0, "{band:?}");
         // ranked
         assert!(r.windows(2).all(|w| w[0].ratio >= w[1].ratio));
+        // a noise level that covers the errors leaves nothing to report
+        let loud = RegionOptions {
+            noise: vec![("x".into(), 1.0), ("pa".into(), 1e9)],
+            ..Default::default()
+        };
+        assert!(failure_regions(&fit, &inputs, &loud).is_empty());
         assert!(r.iter().all(|r| r.ratio > 1.5));
     }
 
