@@ -16,10 +16,95 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
+    /// The whole promise on a built-in example: a model, data with a hidden effect, the
+    /// failure shown, the effect named and added, the error falling, a report.
+    Demo {
+        /// Folder for the data, models and report.
+        #[arg(long, default_value = "servoscope-demo")]
+        out: PathBuf,
+    },
     /// Validate a model and print a summary (blocks, states, loops, rates).
     Check { model: PathBuf },
     /// Simulate a model, optionally driven by measured data.
     Run(RunArgs),
+    /// Compare a model with measurements: errors per experiment and channel.
+    Compare(CompareArgs),
+    /// Calibrate the uncertain parameters (those with bounds) on measurements.
+    Fit(FitArgs),
+    /// List the effect catalog.
+    Effects,
+    /// Find which physical effect the model is missing.
+    Diagnose(DiagnoseArgs),
+    /// Add an effect to a model and fit it: writes a new model.
+    Apply(ApplyArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct DiagnoseArgs {
+    pub model: PathBuf,
+    #[command(flatten)]
+    pub data: DataArgs,
+    #[command(flatten)]
+    pub sim: SimArgs,
+    /// Only these effects (comma separated ids).
+    #[arg(long, value_delimiter = ',')]
+    pub only: Vec<String>,
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub struct ApplyArgs {
+    pub model: PathBuf,
+    /// Effect id (see `servoscope effects`).
+    #[arg(long)]
+    pub effect: String,
+    /// Block to attach it to (needed when several blocks qualify).
+    #[arg(long)]
+    pub block: Option<String>,
+    #[command(flatten)]
+    pub data: DataArgs,
+    #[command(flatten)]
+    pub sim: SimArgs,
+    /// The new model (never the input file).
+    #[arg(long, short)]
+    pub out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct CompareArgs {
+    pub model: PathBuf,
+    #[command(flatten)]
+    pub data: DataArgs,
+    #[command(flatten)]
+    pub sim: SimArgs,
+    /// Write the figures as JSON.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Write an HTML report with plots into this folder.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub struct FitArgs {
+    pub model: PathBuf,
+    #[command(flatten)]
+    pub data: DataArgs,
+    #[command(flatten)]
+    pub sim: SimArgs,
+    /// Parameters to fit (default: every parameter with bounds).
+    #[arg(long, value_delimiter = ',')]
+    pub params: Vec<String>,
+    /// Where to write the fitted model (never the input file).
+    #[arg(long, short)]
+    pub out: Option<PathBuf>,
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    #[arg(long)]
+    pub report: Option<PathBuf>,
 }
 
 /// Options shared by every command that simulates.

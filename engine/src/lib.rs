@@ -10,6 +10,7 @@ pub mod block;
 pub mod compile;
 pub mod compiled;
 pub mod diagram;
+pub mod effect;
 pub mod error;
 pub mod experiment;
 pub mod expr;
@@ -21,6 +22,7 @@ pub mod report;
 pub mod simulate;
 pub mod solver;
 pub mod suggest;
+pub mod synth;
 pub mod trace;
 pub mod units;
 

@@ -2,6 +2,10 @@
 
 mod check;
 mod common;
+mod compare;
+mod demo;
+mod diagnose;
+mod fit;
 mod run;
 
 use crate::args::{Cli, Command};
@@ -9,7 +13,13 @@ use servoscope_engine::Result;
 
 pub fn dispatch(cli: Cli) -> Result<()> {
     match cli.command {
+        Command::Demo { out } => demo::demo(&out),
         Command::Check { model } => check::check(&model),
         Command::Run(a) => run::run(&a),
+        Command::Compare(a) => compare::compare(&a),
+        Command::Fit(a) => fit::fit(&a),
+        Command::Effects => diagnose::list_effects(),
+        Command::Diagnose(a) => diagnose::diagnose(&a),
+        Command::Apply(a) => diagnose::apply(&a),
     }
 }
