@@ -14,8 +14,14 @@ pub fn compare(a: &CompareArgs) -> Result<()> {
     let sets = overrides(&a.sim.set)?;
     let cmp = compare_all(&model, &registry(), &sets, &exps, &settings(&model, &a.sim))?;
     print_comparison(&cmp);
+    let inports: Vec<String> = model.diagram.inports.iter().map(|i| i.name.clone()).collect();
+    let regions = super::report::regions(&cmp, &exps, &inports);
+    super::report::print_regions(&regions);
     if let Some(p) = &a.json {
         write_json(p, &cmp)?;
+    }
+    if let Some(dir) = &a.report {
+        super::report::comparison_report(dir, &format!("{}: model against measurements", a.model.display()), &cmp, regions)?;
     }
     Ok(())
 }

@@ -65,6 +65,12 @@ pub fn diagnose(a: &DiagnoseArgs) -> Result<()> {
     if let Some(p) = &a.json {
         write_json(p, &diagnosis_json(&d))?;
     }
+    if let Some(dir) = &a.report {
+        let inports: Vec<String> = model.diagram.inports.iter().map(|i| i.name.clone()).collect();
+        let regions = d.calibrated.comparison.as_ref().map(|c| super::report::regions(c, &exps, &inports)).unwrap_or_default();
+        let improved = d.best().and_then(|c| c.comparison.as_ref());
+        super::report::diagnosis_report(dir, &format!("Diagnosis of {}", a.model.display()), &d, improved, regions)?;
+    }
     Ok(())
 }
 

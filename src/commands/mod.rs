@@ -6,6 +6,7 @@ mod compare;
 mod demo;
 mod diagnose;
 mod fit;
+mod report;
 mod run;
 
 use crate::args::{Cli, Command};
