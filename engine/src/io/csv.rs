@@ -519,7 +519,9 @@ fn sniff(head: &[u8]) -> Result<u8, String> {
         let data_has_separators = lines
             .next()
             .is_some_and(|l| l.iter().any(|b| matches!(b, b',' | b';' | b'\t' | b' ')));
-        if data_has_separators {
+        // other separators people use ('|', ':') in the header itself
+        let header_has_other = header.iter().any(|b| matches!(b, b'|' | b':'));
+        if data_has_separators || header_has_other {
             return Err(
                 "found one column; expected comma, semicolon or tab separated values".into(),
             );
