@@ -17,7 +17,13 @@ use servoscope_engine::{Block, BlockKind, BlockSpec, Built, Io, ParamResult, Par
 ///
 /// Parameters: `ap` 1.3e-3 m^2, `ab` (= ap) m^2, `v0a`, `v0b` 8e-5 m^3 (chamber volume
 /// at x = 0, dead volume included), `beta` 1.2e9 Pa, `p0a`, `p0b` 0 Pa (initial),
-/// `c_l` 0 m^3/(s Pa), `eps` 0 (air fraction, 0..1), `v_min` 1e-7 m^3 (volume floor).
+/// `c_l` 0 m^3/(s Pa), `eps` 0 (air fraction, 0..1), `v_min` 1e-7 m^3 (volume floor),
+/// `p_min` -1e30 Pa (cavitation floor, `<= -1e30` = none).
+///
+/// Cavitation: the pressures the chambers show (outputs, force, leakage) are floored at
+/// `p_min`; below it the state keeps integrating the net outflow and stands for the
+/// vapour volume `V (p_min - p) / beta` that must refill before the pressure rises
+/// again. This reproduces Hopsan's cylinder, whose ports never go below 0 absolute.
 pub struct Cylinder {
     ap: f64,
     ab: f64,
@@ -29,6 +35,7 @@ pub struct Cylinder {
     c_l: f64,
     eps: f64,
     v_min: f64,
+    p_min: f64,
 }
 
 impl Block for Cylinder {
@@ -38,14 +45,15 @@ impl Block for Cylinder {
     }
 
     fn outputs(&self, io: &Io, y: &mut [f64]) {
-        y[0] = io.x[0];
-        y[1] = io.x[1];
-        y[2] = self.ap * io.x[0] - self.ab * io.x[1];
+        let (pa, pb) = (io.x[0].max(self.p_min), io.x[1].max(self.p_min));
+        y[0] = pa;
+        y[1] = pb;
+        y[2] = self.ap * pa - self.ab * pb;
     }
 
     fn derivatives(&self, io: &Io, dx: &mut [f64]) {
         let (qa, qb, v, x) = (io.u[0], io.u[1], io.u[2], io.u[3]);
-        let (pa, pb) = (io.x[0], io.x[1]);
+        let (pa, pb) = (io.x[0].max(self.p_min), io.x[1].max(self.p_min));
         let q_l = self.c_l * (pa - pb);
         let va = (self.v0a + self.ap * x).max(self.v_min);
         let vb = (self.v0b - self.ab * x).max(self.v_min);
@@ -65,6 +73,7 @@ fn build(p: &Params) -> ParamResult<Built> {
     let c_l = p.non_negative("c_l", 0.0)?;
     let eps = p.number_in("eps", 0.0, 0.0, 1.0)?;
     let v_min = p.positive("v_min", 1e-7)?;
+    let p_min = p.number("p_min", -1e30)?;
     let spec = BlockSpec::new()
         .input_lagged("qa", Quantity::Flow)
         .input_lagged("qb", Quantity::Flow)
@@ -88,6 +97,7 @@ fn build(p: &Params) -> ParamResult<Built> {
             c_l,
             eps,
             v_min,
+            p_min,
         },
     ))
 }
@@ -168,6 +178,28 @@ mod tests {
         let d = deriv(&h, &[1e-5, 1e-5, 0.0, 0.2], &[0.0, 0.0]);
         assert!(d.iter().all(|v| v.is_finite()));
         assert!((d[1] - 1.2e9 * 1e-5 / 1e-7).abs() < 1e-3 * d[1]);
+    }
+
+    #[test]
+    fn cavitation_floor_keeps_the_vapour_volume() {
+        let mut h = Harness::new(tk_build(&CYLINDER, &[("p_min", 0.0.into())]).unwrap());
+        // Below the floor the chamber shows p_min (outputs and force) ...
+        h.x = vec![-2e5, 1e6];
+        assert_eq!(h.outputs(&[0.0; 4]), vec![0.0, 1e6, -1.3e-3 * 1e6]);
+        // ... while the state keeps the vapour volume: outflow deepens it at the rate of
+        // the floored pressure's bulk modulus, and inflow must refill it first.
+        let d = deriv(&h, &[-1e-5, 0.0, 0.0, 0.0], &[-2e5, 1e6]);
+        assert!((d[0] + 1.2e9 * 1e-5 / 8e-5).abs() < 1e-6);
+        h.x = vec![-2e4, 1e6];
+        h.run(1e-3, 1e-5, &|_| vec![1e-5, 0.0, 0.0, 0.0]);
+        let refill = 2e4 * 8e-5 / 1.2e9; // m^3 of vapour
+        let want = 1.2e9 * (1e-5 * 1e-3 - refill) / 8e-5;
+        let pa = h.outputs(&[0.0; 4])[0];
+        assert!((pa - want).abs() < 1e-6 * want, "{pa} vs {want}");
+        // Without p_min nothing changes.
+        let mut free = Harness::new(tk_build(&CYLINDER, &[]).unwrap());
+        free.x = vec![-2e5, 0.0];
+        assert_eq!(free.outputs(&[0.0; 4])[0], -2e5);
     }
 
     #[test]

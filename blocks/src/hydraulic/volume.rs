@@ -11,12 +11,15 @@ use servoscope_engine::{Block, BlockKind, BlockSpec, Built, Io, ParamResult, Par
 /// Ports: inputs `q1`..`qN` [m^3/s] (flows into the node, lagged; N = `inputs`); output
 /// `p` [Pa]. State `p`.
 /// Parameters: `inputs` 2 (>= 1), `volume` 1e-4 m^3 (> 0), `beta` 1.2e9 Pa, `p0` 0 Pa,
-/// `eps` 0 (air fraction, 0..1).
+/// `eps` 0 (air fraction, 0..1), `p_min` -1e30 Pa (cavitation floor, `<= -1e30` = none:
+/// the output is floored at `p_min`; below it the state integrates on and stands for the
+/// vapour volume `V (p_min - p) / beta` that must refill first, as in the cylinder).
 pub struct Volume {
     v: f64,
     beta: f64,
     p0: f64,
     eps: f64,
+    p_min: f64,
 }
 
 impl Block for Volume {
@@ -24,11 +27,12 @@ impl Block for Volume {
         x[0] = self.p0;
     }
     fn outputs(&self, io: &Io, y: &mut [f64]) {
-        y[0] = io.x[0];
+        y[0] = io.x[0].max(self.p_min);
     }
     fn derivatives(&self, io: &Io, dx: &mut [f64]) {
         let q: f64 = io.u.iter().sum();
-        dx[0] = beta_eff(self.beta, self.eps, io.x[0]) / self.v * q;
+        let p = io.x[0].max(self.p_min);
+        dx[0] = beta_eff(self.beta, self.eps, p) / self.v * q;
     }
 }
 
@@ -40,6 +44,7 @@ fn build(p: &Params) -> ParamResult<Built> {
     let beta = p.positive("beta", 1.2e9)?;
     let p0 = p.number("p0", 0.0)?;
     let eps = p.number_in("eps", 0.0, 0.0, 1.0)?;
+    let p_min = p.number("p_min", -1e30)?;
     let mut spec = BlockSpec::new();
     for k in 0..n {
         spec = match INPUT_NAMES.get(k) {
@@ -50,7 +55,16 @@ fn build(p: &Params) -> ParamResult<Built> {
     let spec = spec
         .output("p", Quantity::Pressure)
         .state("p", Quantity::Pressure);
-    Ok(Built::new(spec, Volume { v, beta, p0, eps }))
+    Ok(Built::new(
+        spec,
+        Volume {
+            v,
+            beta,
+            p0,
+            eps,
+            p_min,
+        },
+    ))
 }
 
 pub const VOLUME: BlockKind = BlockKind {
@@ -88,6 +102,21 @@ mod tests {
         stiff.run(1e-3, 1e-5, &|_| vec![1e-6]);
         soft.run(1e-3, 1e-5, &|_| vec![1e-6]);
         assert!(soft.outputs(&[0.0])[0] < 0.5 * stiff.outputs(&[0.0])[0]);
+    }
+
+    #[test]
+    fn cavitation_floor() {
+        let p = [("inputs", 1.0.into()), ("p_min", 0.0.into())];
+        let mut h = Harness::new(tk_build(&VOLUME, &p).unwrap());
+        // 1 ms of outflow: the output stays at the floor, the vapour volume grows.
+        h.run(1e-3, 1e-5, &|_| vec![-1e-6]);
+        assert_eq!(h.outputs(&[0.0])[0], 0.0);
+        // The same inflow for 1 ms only refills it; 1 ms more raises the pressure.
+        h.run(2e-3, 1e-5, &|_| vec![1e-6]);
+        assert!(h.outputs(&[0.0])[0].abs() < 1.0);
+        h.run(3e-3, 1e-5, &|_| vec![1e-6]);
+        let want = 1.2e9 * 1e-6 / 1e-4 * 1e-3;
+        assert!((h.outputs(&[0.0])[0] - want).abs() < 1e-6 * want);
     }
 
     #[test]
