@@ -17,7 +17,11 @@ use servoscope_engine::Series;
 use std::time::Instant;
 
 fn ddv() -> Model {
-    Model::load(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/models/ddv_actuator.ron"))).unwrap()
+    Model::load(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/models/ddv_actuator.ron"
+    )))
+    .unwrap()
 }
 
 /// Best of `n` wall times of `f`, in seconds.
@@ -36,7 +40,12 @@ fn best_of(n: usize, mut f: impl FnMut()) -> f64 {
 fn hand_written(x_cmd: &mut Series, t_end: f64, h: f64) -> Vec<f64> {
     const PS: f64 = 6.895e6;
     let (rho, beta, cd, dp_tr, w) = (850.0f64, 1.2e9, 0.67, 1.0e3, 4.0e-3);
-    let (kfs, wn, zeta, tau_p) = (5.0e-5, 2.0 * std::f64::consts::PI * 25.0, 0.7, 1.0 / (2.0 * std::f64::consts::PI * 40.0));
+    let (kfs, wn, zeta, tau_p) = (
+        5.0e-5,
+        2.0 * std::f64::consts::PI * 25.0,
+        0.7,
+        1.0 / (2.0 * std::f64::consts::PI * 40.0),
+    );
     let (u_max, kp, ap, v0, m, b) = (10.0, 4000.0, 1.3e-3, 8.0e-5, 20.0, 800.0);
     let k = cd * (2.0f64 / rho).sqrt();
     let orifice = |a: f64, dp: f64| k * a * dp / (dp * dp + dp_tr * dp_tr).sqrt().sqrt();
@@ -45,7 +54,11 @@ fn hand_written(x_cmd: &mut Series, t_end: f64, h: f64) -> Vec<f64> {
         let u = (kp * (xc - s[5])).clamp(-u_max, u_max);
         let (xv, pa, pb) = (s[1], s[3], s[4]);
         let a = w * xv.abs();
-        let (qa, qb) = if xv >= 0.0 { (orifice(a, PS - pa), -orifice(a, pb)) } else { (-orifice(a, pa), orifice(a, PS - pb)) };
+        let (qa, qb) = if xv >= 0.0 {
+            (orifice(a, PS - pa), -orifice(a, pb))
+        } else {
+            (-orifice(a, pa), orifice(a, PS - pb))
+        };
         [
             (u - s[0]) / tau_p,
             s[2],
@@ -84,7 +97,11 @@ fn hand_written(x_cmd: &mut Series, t_end: f64, h: f64) -> Vec<f64> {
 fn reference_experiments() -> Vec<Experiment> {
     REFERENCE_EXPERIMENTS
         .iter()
-        .map(|n| Experiment { name: n.to_string(), table: reference_inputs(n).unwrap(), overrides: Scope::new() })
+        .map(|n| Experiment {
+            name: n.to_string(),
+            table: reference_inputs(n).unwrap(),
+            overrides: Scope::new(),
+        })
         .collect()
 }
 
@@ -107,9 +124,18 @@ fn bench_rk4_against_hand_written() {
         let mut s = Series::new(table.time.clone(), table.column("x_cmd").unwrap().to_vec());
         x_hand = hand_written(&mut s, 8.0, h);
     });
-    let diff = x_engine.iter().zip(&x_hand).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    let diff = x_engine
+        .iter()
+        .zip(&x_hand)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
     println!("1. ddv_actuator RK4 12 kHz, 8 s sweep_large");
-    println!("   hand-written {:.1} ms, engine {:.1} ms: ratio engine/hand {:.2} (target <= 1.5)", hand * 1e3, engine * 1e3, engine / hand);
+    println!(
+        "   hand-written {:.1} ms, engine {:.1} ms: ratio engine/hand {:.2} (target <= 1.5)",
+        hand * 1e3,
+        engine * 1e3,
+        engine / hand
+    );
     println!("   engine faster than real time: {:.0}x (target >= 150); max |x_engine - x_hand| = {diff:.2e} m", 8.0 / engine);
 }
 
@@ -126,24 +152,49 @@ fn bench_stiff_six_experiments() {
         }
     });
     println!("2. ddv_actuator, default stiff solver, six reference experiments ({total_sim:.1} s simulated)");
-    println!("   {:.3} s in total (target < 0.2 s), {:.0}x faster than real time", t, total_sim / t);
+    println!(
+        "   {:.3} s in total (target < 0.2 s), {:.0}x faster than real time",
+        t,
+        total_sim / t
+    );
 }
 
 /// A model of `n` independent reference actuators, each a subsystem instance.
 fn many(n: usize) -> Model {
     let base = ddv().diagram;
-    let mut d = Diagram { name: format!("{n} actuators"), parameters: base.parameters.clone(), simulation: base.simulation.clone(), ..Diagram::default() };
+    let mut d = Diagram {
+        name: format!("{n} actuators"),
+        parameters: base.parameters.clone(),
+        simulation: base.simulation.clone(),
+        ..Diagram::default()
+    };
     let mut inner = base.clone();
     inner.parameters.clear();
-    let inline = Box::new(Diagram { parameters: base.parameters.clone(), ..inner });
+    let inline = Box::new(Diagram {
+        parameters: base.parameters.clone(),
+        ..inner
+    });
     for i in 0..n {
         let mut b = BlockDef::new("subsystem");
         b.inline = Some(inline.clone());
         d.blocks.insert(format!("act{i}"), b);
-        d.blocks.insert(format!("cmd{i}"), BlockDef::new("step").with("t0", 0.01).with("after", 1e-3).with("quantity", "position"));
-        d.blocks.insert(format!("load{i}"), BlockDef::new("constant").with("quantity", "force"));
-        d.wires.push(Wire::new(&format!("cmd{i}.y"), &[&format!("act{i}.x_cmd")]));
-        d.wires.push(Wire::new(&format!("load{i}.y"), &[&format!("act{i}.f_load")]));
+        d.blocks.insert(
+            format!("cmd{i}"),
+            BlockDef::new("step")
+                .with("t0", 0.01)
+                .with("after", 1e-3)
+                .with("quantity", "position"),
+        );
+        d.blocks.insert(
+            format!("load{i}"),
+            BlockDef::new("constant").with("quantity", "force"),
+        );
+        d.wires
+            .push(Wire::new(&format!("cmd{i}.y"), &[&format!("act{i}.x_cmd")]));
+        d.wires.push(Wire::new(
+            &format!("load{i}.y"),
+            &[&format!("act{i}.f_load")],
+        ));
     }
     Model::from_diagram(d)
 }
@@ -157,7 +208,11 @@ fn bench_scaling() {
         let sim = m.diagram.simulation.clone();
         let t = best_of(if n == 100 { 1 } else { 3 }, || {
             let mut c = m.compile(&reg, &Scope::new()).unwrap();
-            let spec = servoscope_engine::RunSpec { t_start: 0.0, t_end: 0.2, ..Default::default() };
+            let spec = servoscope_engine::RunSpec {
+                t_start: 0.0,
+                t_end: 0.2,
+                ..Default::default()
+            };
             let mut inputs = servoscope_engine::Inputs::none(&c);
             servoscope_engine::simulate(&mut c, &sim, &mut inputs, &spec, &mut |_| true).unwrap();
         });
@@ -172,23 +227,44 @@ fn bench_scaling() {
         let c = m.compile(&reg, &Scope::new()).unwrap();
         assert!(c.blocks().len() >= 10_000);
     });
-    println!("4. compiling a 10 000-block model: {:.3} s (target < 1 s)", t);
+    println!(
+        "4. compiling a 10 000-block model: {:.3} s (target < 1 s)",
+        t
+    );
 }
 
 fn bench_diagnose() {
-    let dir = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/cases/p5_overlap"));
+    let dir = std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../shared/cases/p5_overlap"
+    ));
     if !dir.exists() {
         println!("5. diagnose: skipped ({} absent)", dir.display());
         return;
     }
     let model = ddv();
     let reg = servoscope_blocks::registry();
-    let exps: Vec<Experiment> = REFERENCE_EXPERIMENTS.iter().map(|n| Experiment::from_file(&dir.join(format!("{n}.csv")), &[]).unwrap()).collect();
+    let exps: Vec<Experiment> = REFERENCE_EXPERIMENTS
+        .iter()
+        .map(|n| Experiment::from_file(&dir.join(format!("{n}.csv")), &[]).unwrap())
+        .collect();
     let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         let t = Instant::now();
         let d = pool.install(|| {
-            servoscope_engine::analysis::diagnose(&model, &reg, &servoscope_blocks::effects::catalog(), &exps, &model.diagram.simulation, &Default::default(), &|_| {}).unwrap()
+            servoscope_engine::analysis::diagnose(
+                &model,
+                &reg,
+                &servoscope_blocks::effects::catalog(),
+                &exps,
+                &model.diagram.simulation,
+                &Default::default(),
+                &|_| {},
+            )
+            .unwrap()
         });
         (t.elapsed().as_secs_f64(), d.verdict)
     };
@@ -198,9 +274,17 @@ fn bench_diagnose() {
 }
 
 fn main() {
-    let only: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with('-')).collect();
+    let only: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with('-'))
+        .collect();
     let want = |k: &str| only.is_empty() || only.iter().any(|o| o == k);
-    println!("servoscope benchmarks ({} cores available)", std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    println!(
+        "servoscope benchmarks ({} cores available)",
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    );
     if want("rk4") {
         bench_rk4_against_hand_written();
     }

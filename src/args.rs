@@ -33,10 +33,38 @@ pub enum Command {
     Fit(FitArgs),
     /// List the effect catalog.
     Effects,
+    /// ARX identification (seed 002): fit y(k) from past outputs and inputs on one record,
+    /// validate on another.
+    Arx(ArxArgs),
     /// Find which physical effect the model is missing.
     Diagnose(DiagnoseArgs),
     /// Add an effect to a model and fit it: writes a new model.
     Apply(ApplyArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct ArxArgs {
+    /// Record to fit on.
+    pub fit: PathBuf,
+    /// Record to validate on (default: the fit record).
+    pub validate: Option<PathBuf>,
+    /// Input column.
+    #[arg(long, short)]
+    pub input: String,
+    /// Output column.
+    #[arg(long, short)]
+    pub output: String,
+    #[arg(long, default_value_t = 2)]
+    pub na: usize,
+    #[arg(long, default_value_t = 2)]
+    pub nb: usize,
+    #[arg(long, default_value_t = 1)]
+    pub nk: usize,
+    /// Extended least squares with this many noise-model terms (ARMAX).
+    #[arg(long, default_value_t = 0)]
+    pub nc: usize,
+    #[arg(long = "map", value_name = "NAME=COLUMN[:UNIT]")]
+    pub map: Vec<String>,
 }
 
 #[derive(Args, Debug)]

@@ -12,7 +12,10 @@ fn each_bad_input_gets_its_message() {
     let spec = std::fs::read_to_string(dir.join("expected.txt")).unwrap();
     let tmp = tempfile::tempdir().unwrap();
     let mut failures = Vec::new();
-    for line in spec.lines().filter(|l| !l.trim().is_empty() && !l.starts_with('#')) {
+    for line in spec
+        .lines()
+        .filter(|l| !l.trim().is_empty() && !l.starts_with('#'))
+    {
         let parts: Vec<&str> = line.splitn(3, '|').map(str::trim).collect();
         let (file, how, expected) = (parts[0], parts[1], parts[2]);
         let path = dir.join(file).display().to_string();
@@ -23,14 +26,34 @@ fn each_bad_input_gets_its_message() {
             "check" => vec!["check", &path],
             "run" => vec!["run", &path, "-o", &out],
             "data" => vec!["run", &model, "--data", &path, "-o", &out],
-            "map" => vec!["run", &model, "--data", &path, "--map", "x_cmd=nope", "-o", &out],
+            "map" => vec![
+                "run",
+                &model,
+                "--data",
+                &path,
+                "--map",
+                "x_cmd=nope",
+                "-o",
+                &out,
+            ],
             other => panic!("unknown command kind {other}"),
         };
-        let res = Command::new(env!("CARGO_BIN_EXE_servoscope")).args(&args).output().unwrap();
+        let res = Command::new(env!("CARGO_BIN_EXE_servoscope"))
+            .args(&args)
+            .output()
+            .unwrap();
         let err = String::from_utf8_lossy(&res.stderr);
-        let ok = !res.status.success() && err.trim().lines().count() == 1 && err.contains(expected) && !err.contains("panicked") && !out_file.exists();
+        let ok = !res.status.success()
+            && err.trim().lines().count() == 1
+            && err.contains(expected)
+            && !err.contains("panicked")
+            && !out_file.exists();
         if !ok {
-            failures.push(format!("{file}: exit {:?}, stderr: {}", res.status.code(), err.trim()));
+            failures.push(format!(
+                "{file}: exit {:?}, stderr: {}",
+                res.status.code(),
+                err.trim()
+            ));
         }
     }
     assert!(failures.is_empty(), "\n{}", failures.join("\n"));

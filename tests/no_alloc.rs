@@ -30,20 +30,35 @@ static GLOBAL: Counting = Counting;
 
 fn allocations_of_a_run(solver: &str, t_end: f64) -> usize {
     let model = common::ddv();
-    let mut c = model.compile(&servoscope_blocks::registry(), &Scope::new()).unwrap();
+    let mut c = model
+        .compile(&servoscope_blocks::registry(), &Scope::new())
+        .unwrap();
     let mut sim = model.diagram.simulation.clone();
     sim.solver = solver.into();
-    sim.dt = if solver == "rk4" { Some(1.0 / 12000.0) } else { None };
+    sim.dt = if solver == "rk4" {
+        Some(1.0 / 12000.0)
+    } else {
+        None
+    };
     let mut inputs = Inputs::none(&c);
     // a 1 mm step and a sine of the load: the solver keeps working all run long
     let t: Vec<f64> = (0..=2000).map(|k| k as f64 * 1e-3).collect();
-    let x: Vec<f64> = t.iter().map(|&t| if t > 0.01 { 1e-3 } else { 0.0 }).collect();
+    let x: Vec<f64> = t
+        .iter()
+        .map(|&t| if t > 0.01 { 1e-3 } else { 0.0 })
+        .collect();
     let f: Vec<f64> = t.iter().map(|&t| 1000.0 * (30.0 * t).sin()).collect();
     inputs.series[0] = Some(Series::new(t.clone(), x));
     inputs.series[1] = Some(Series::new(t.clone(), f));
     // the same number of output times for both lengths
     let outputs: Vec<f64> = (0..=100).map(|k| k as f64 * t_end / 100.0).collect();
-    let spec = RunSpec { t_start: 0.0, t_end, output_times: Some(outputs), breakpoints: vec![0.01, 0.011], ..RunSpec::default() };
+    let spec = RunSpec {
+        t_start: 0.0,
+        t_end,
+        output_times: Some(outputs),
+        breakpoints: vec![0.01, 0.011],
+        ..RunSpec::default()
+    };
     let before = ALLOCATIONS.load(Ordering::Relaxed);
     let tr = simulate(&mut c, &sim, &mut inputs, &spec, &mut |_| true).unwrap();
     let n = ALLOCATIONS.load(Ordering::Relaxed) - before;
@@ -56,6 +71,9 @@ fn stepping_allocates_nothing() {
     for solver in ["stiff", "dopri5", "rk4"] {
         let short = allocations_of_a_run(solver, 0.2);
         let long = allocations_of_a_run(solver, 2.0);
-        assert_eq!(short, long, "{solver}: {short} allocations for 0.2 s, {long} for 2 s");
+        assert_eq!(
+            short, long,
+            "{solver}: {short} allocations for 0.2 s, {long} for 2 s"
+        );
     }
 }

@@ -89,8 +89,8 @@ impl Gaussian {
     }
 }
 
-/// Plays `inputs` into the truth model and returns the measured table: inputs plus
-/// every outport, with white noise of standard deviation `noise[channel]`.
+/// Plays `inputs` into the truth model and returns the measured table: the inputs plus
+/// the outports named in `noise`, each with white noise of that standard deviation.
 pub fn synthesize(
     truth: &Model,
     registry: &Registry,
@@ -105,11 +105,9 @@ pub fn synthesize(
     let mut table = inputs.clone();
     let mut rng = Gaussian::new(seed);
     for (c, name) in trace.names.iter().enumerate() {
-        let sigma = noise
-            .iter()
-            .find(|(n, _)| n == name)
-            .map(|(_, s)| *s)
-            .unwrap_or(0.0);
+        let Some(sigma) = noise.iter().find(|(n, _)| n == name).map(|(_, s)| *s) else {
+            continue;
+        };
         let values: Vec<f64> = trace.values[c]
             .iter()
             .map(|v| v + sigma * rng.sample())

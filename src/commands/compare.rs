@@ -14,14 +14,25 @@ pub fn compare(a: &CompareArgs) -> Result<()> {
     let sets = overrides(&a.sim.set)?;
     let cmp = compare_all(&model, &registry(), &sets, &exps, &settings(&model, &a.sim))?;
     print_comparison(&cmp);
-    let inports: Vec<String> = model.diagram.inports.iter().map(|i| i.name.clone()).collect();
+    let inports: Vec<String> = model
+        .diagram
+        .inports
+        .iter()
+        .map(|i| i.name.clone())
+        .collect();
+    print_residual_tests(&cmp, &exps, &inports);
     let regions = super::report::regions(&cmp, &exps, &inports);
     super::report::print_regions(&regions);
     if let Some(p) = &a.json {
         write_json(p, &cmp)?;
     }
     if let Some(dir) = &a.report {
-        super::report::comparison_report(dir, &format!("{}: model against measurements", a.model.display()), &cmp, regions)?;
+        super::report::comparison_report(
+            dir,
+            &format!("{}: model against measurements", a.model.display()),
+            &cmp,
+            regions,
+        )?;
     }
     Ok(())
 }
@@ -50,4 +61,52 @@ pub fn print_comparison(cmp: &Comparison) {
         100.0 * cmp.error,
         cmp.chi2 / cmp.n.max(1) as f64
     );
+}
+
+/// Residual whiteness and input cross-correlation per experiment and channel.
+fn print_residual_tests(
+    cmp: &Comparison,
+    exps: &[servoscope_engine::experiment::Experiment],
+    inports: &[String],
+) {
+    use servoscope_engine::analysis::whiteness::{independence, whiteness};
+    println!("residual tests (99 %): whiteness (Ljung-Box, 25 lags); independence of the first driven input");
+    for e in &cmp.experiments {
+        let input = exps.iter().find(|x| x.name == e.name).and_then(|x| {
+            inports.iter().find_map(|n| {
+                x.table
+                    .column(n)
+                    .filter(|c| c.iter().any(|v| *v != c[0]))
+                    .map(|c| (n, c.to_vec()))
+            })
+        });
+        for (c, ch) in e.channels.iter().enumerate() {
+            let r = e.residual(c);
+            let w = whiteness(&r, 25)
+                .map(|w| {
+                    if w.white {
+                        "white".to_string()
+                    } else {
+                        format!("coloured (Q {:.0})", w.q)
+                    }
+                })
+                .unwrap_or_else(|| "-".into());
+            let i = input
+                .as_ref()
+                .and_then(|(n, u)| {
+                    independence(u, &r, 25).map(|t| {
+                        if t.independent {
+                            format!("independent of {n}")
+                        } else {
+                            format!(
+                                "correlated with {n} (peak {:.2} at lag {})",
+                                t.peak.0, t.peak.1
+                            )
+                        }
+                    })
+                })
+                .unwrap_or_else(|| "-".into());
+            println!("  {:<16} {:<6} {w}; {i}", e.name, ch.channel);
+        }
+    }
 }

@@ -6,7 +6,9 @@ use crate::args::{ApplyArgs, DiagnoseArgs};
 use servoscope_blocks::effects::{catalog, effect};
 use servoscope_engine::analysis::diagnose::{fit_model, with_values};
 use servoscope_engine::analysis::fit::noise_map;
-use servoscope_engine::analysis::{diagnose as run_diagnose, DiagnoseOptions, Diagnosis, FitOptions};
+use servoscope_engine::analysis::{
+    diagnose as run_diagnose, DiagnoseOptions, Diagnosis, FitOptions,
+};
 use servoscope_engine::experiment::Model;
 use servoscope_engine::{Error, Result};
 use std::sync::Mutex;
@@ -66,10 +68,26 @@ pub fn diagnose(a: &DiagnoseArgs) -> Result<()> {
         write_json(p, &diagnosis_json(&d))?;
     }
     if let Some(dir) = &a.report {
-        let inports: Vec<String> = model.diagram.inports.iter().map(|i| i.name.clone()).collect();
-        let regions = d.calibrated.comparison.as_ref().map(|c| super::report::regions(c, &exps, &inports)).unwrap_or_default();
+        let inports: Vec<String> = model
+            .diagram
+            .inports
+            .iter()
+            .map(|i| i.name.clone())
+            .collect();
+        let regions = d
+            .calibrated
+            .comparison
+            .as_ref()
+            .map(|c| super::report::regions(c, &exps, &inports))
+            .unwrap_or_default();
         let improved = d.best().and_then(|c| c.comparison.as_ref());
-        super::report::diagnosis_report(dir, &format!("Diagnosis of {}", a.model.display()), &d, improved, regions)?;
+        super::report::diagnosis_report(
+            dir,
+            &format!("Diagnosis of {}", a.model.display()),
+            &d,
+            improved,
+            regions,
+        )?;
     }
     Ok(())
 }

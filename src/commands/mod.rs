@@ -1,5 +1,6 @@
 //! One module per command; each is a thin layer over library calls.
 
+mod arx;
 mod check;
 mod common;
 mod compare;
@@ -20,6 +21,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         Command::Compare(a) => compare::compare(&a),
         Command::Fit(a) => fit::fit(&a),
         Command::Effects => diagnose::list_effects(),
+        Command::Arx(a) => arx::arx(&a),
         Command::Diagnose(a) => diagnose::diagnose(&a),
         Command::Apply(a) => diagnose::apply(&a),
     }

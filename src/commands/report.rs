@@ -2,7 +2,9 @@
 //! from comparisons and diagnoses.
 
 use servoscope_engine::analysis::diagnose::Diagnosis;
-use servoscope_engine::analysis::regions::{experiment_regions, failure_regions, rank, Region, RegionKind, RegionOptions};
+use servoscope_engine::analysis::regions::{
+    experiment_regions, failure_regions, rank, Region, RegionKind, RegionOptions,
+};
 use servoscope_engine::analysis::Comparison;
 use servoscope_engine::experiment::Experiment;
 use servoscope_engine::report::{write_report, Ladder, Report, Section, TextTable};
@@ -15,12 +17,19 @@ pub fn regions(cmp: &Comparison, exps: &[Experiment], inports: &[String]) -> Vec
     let opts = RegionOptions::default();
     let mut all = Vec::new();
     for fit in &cmp.experiments {
-        let Some(exp) = exps.iter().find(|e| e.name == fit.name) else { continue };
-        let inputs: Vec<(String, Vec<f64>)> = inports.iter().filter_map(|n| exp.table.column(n).map(|c| (n.clone(), c.to_vec()))).collect();
+        let Some(exp) = exps.iter().find(|e| e.name == fit.name) else {
+            continue;
+        };
+        let inputs: Vec<(String, Vec<f64>)> = inports
+            .iter()
+            .filter_map(|n| exp.table.column(n).map(|c| (n.clone(), c.to_vec())))
+            .collect();
         all.extend(failure_regions(fit, &inputs, &opts));
     }
     all.extend(experiment_regions(&cmp.experiments, &opts));
-    let (bands, rest): (Vec<Region>, Vec<Region>) = all.into_iter().partition(|r| matches!(r.kind, RegionKind::Band { .. }));
+    let (bands, rest): (Vec<Region>, Vec<Region>) = all
+        .into_iter()
+        .partition(|r| matches!(r.kind, RegionKind::Band { .. }));
     let mut out = rank(rest, 8);
     out.extend(rank(bands, 3));
     out
@@ -39,13 +48,30 @@ pub fn print_regions(regions: &[Region]) {
 
 fn table(cmp: &Comparison) -> TextTable {
     TextTable {
-        header: ["experiment", "channel", "NRMSE %", "max error", "correlation", "chi2/N"].iter().map(|s| s.to_string()).collect(),
+        header: [
+            "experiment",
+            "channel",
+            "NRMSE %",
+            "max error",
+            "correlation",
+            "chi2/N",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect(),
         rows: cmp
             .experiments
             .iter()
             .flat_map(|e| {
                 e.channels.iter().map(move |c| {
-                    vec![e.name.clone(), c.channel.clone(), format!("{:.4}", 100.0 * c.nrmse), format!("{:.4e}", c.max_error), format!("{:.4}", c.correlation), format!("{:.3}", c.chi2 / c.n.max(1) as f64)]
+                    vec![
+                        e.name.clone(),
+                        c.channel.clone(),
+                        format!("{:.4}", 100.0 * c.nrmse),
+                        format!("{:.4e}", c.max_error),
+                        format!("{:.4}", c.correlation),
+                        format!("{:.3}", c.chi2 / c.n.max(1) as f64),
+                    ]
                 })
             })
             .collect(),
@@ -53,7 +79,12 @@ fn table(cmp: &Comparison) -> TextTable {
 }
 
 /// A comparison report: the table, the plots with failure regions shaded.
-pub fn comparison_report(dir: &Path, title: &str, cmp: &Comparison, regions: Vec<Region>) -> Result<()> {
+pub fn comparison_report(
+    dir: &Path,
+    title: &str,
+    cmp: &Comparison,
+    regions: Vec<Region>,
+) -> Result<()> {
     let report = Report {
         title: title.to_string(),
         sections: vec![Section {
@@ -72,13 +103,34 @@ pub fn comparison_report(dir: &Path, title: &str, cmp: &Comparison, regions: Vec
 }
 
 /// A diagnosis report: ranking, evidence, the error ladder and the improved fits.
-pub fn diagnosis_report(dir: &Path, title: &str, d: &Diagnosis, improved: Option<&Comparison>, regions: Vec<Region>) -> Result<()> {
-    let mut steps = vec![("baseline".to_string(), 100.0 * d.baseline.error), ("calibrated".to_string(), 100.0 * d.calibrated.error)];
+pub fn diagnosis_report(
+    dir: &Path,
+    title: &str,
+    d: &Diagnosis,
+    improved: Option<&Comparison>,
+    regions: Vec<Region>,
+) -> Result<()> {
+    let mut steps = vec![
+        ("baseline".to_string(), 100.0 * d.baseline.error),
+        ("calibrated".to_string(), 100.0 * d.calibrated.error),
+    ];
     if let (Some(best), Some(c)) = (d.best(), improved) {
         steps.push((format!("+{}", best.effect), 100.0 * c.error));
     }
     let ranking = TextTable {
-        header: ["rank", "effect", "block", "error %", "BIC gain", "CV gain", "significant", "evidence"].iter().map(|s| s.to_string()).collect(),
+        header: [
+            "rank",
+            "effect",
+            "block",
+            "error %",
+            "BIC gain",
+            "CV gain",
+            "significant",
+            "evidence",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect(),
         rows: d
             .candidates
             .iter()
@@ -90,7 +142,9 @@ pub fn diagnosis_report(dir: &Path, title: &str, d: &Diagnosis, improved: Option
                     c.block.clone(),
                     format!("{:.4}", 100.0 * c.error),
                     format!("{:.1}", c.bic_gain),
-                    c.cv_gain.map(|g| format!("{g:.1}")).unwrap_or_else(|| "-".into()),
+                    c.cv_gain
+                        .map(|g| format!("{g:.1}"))
+                        .unwrap_or_else(|| "-".into()),
                     if c.significant { "yes" } else { "no" }.to_string(),
                     c.evidence.clone(),
                 ]
@@ -99,18 +153,35 @@ pub fn diagnosis_report(dir: &Path, title: &str, d: &Diagnosis, improved: Option
     };
     let verdict = match d.best() {
         Some(c) => format!("Verdict: {} on {}. {}", c.effect, c.block, c.evidence),
-        None => "Verdict: none. No candidate is significant: calibration explains the data.".to_string(),
+        None => {
+            "Verdict: none. No candidate is significant: calibration explains the data.".to_string()
+        }
     };
-    let mut sections = vec![Section { heading: "Diagnosis".into(), paragraphs: vec![verdict], table: Some(ranking) }];
+    let mut sections = vec![Section {
+        heading: "Diagnosis".into(),
+        paragraphs: vec![verdict],
+        table: Some(ranking),
+    }];
     if let Some(c) = &d.calibrated.comparison {
-        sections.push(Section { heading: "Where the calibrated model fails".into(), paragraphs: regions.iter().map(|r| r.text.clone()).collect(), table: Some(table(c)) });
+        sections.push(Section {
+            heading: "Where the calibrated model fails".into(),
+            paragraphs: regions.iter().map(|r| r.text.clone()).collect(),
+            table: Some(table(c)),
+        });
     }
     let report = Report {
         title: title.to_string(),
         sections,
-        fits: improved.or(d.calibrated.comparison.as_ref()).map(|c| c.experiments.clone()).unwrap_or_default(),
+        fits: improved
+            .or(d.calibrated.comparison.as_ref())
+            .map(|c| c.experiments.clone())
+            .unwrap_or_default(),
         regions,
-        ladders: vec![Ladder { title: "Error ladder".into(), metric: "mean NRMSE (%)".into(), steps }],
+        ladders: vec![Ladder {
+            title: "Error ladder".into(),
+            metric: "mean NRMSE (%)".into(),
+            steps,
+        }],
         frfs: Vec::new(),
     };
     let index = write_report(dir, &report)?;
