@@ -131,5 +131,18 @@ pub fn demo(out: &Path) -> Result<()> {
         "   improved model -> {}",
         out.join("ddv_actuator_improved.ron").display()
     );
+    let regions = d
+        .calibrated
+        .comparison
+        .as_ref()
+        .map(|c| super::report::regions(c, &exps, &inports))
+        .unwrap_or_default();
+    super::report::diagnosis_report(
+        &out.join("report"),
+        "Servoscope demo: finding the missing physics",
+        &d,
+        Some(&after),
+        regions,
+    )?;
     Ok(())
 }
