@@ -32,6 +32,7 @@ pub fn compare(a: &CompareArgs) -> Result<()> {
             &format!("{}: model against measurements", a.model.display()),
             &cmp,
             regions,
+            super::report::bode_plots(&cmp, &exps, &inports),
         )?;
     }
     Ok(())

@@ -7,7 +7,8 @@ use servoscope_engine::analysis::regions::{
 };
 use servoscope_engine::analysis::Comparison;
 use servoscope_engine::experiment::Experiment;
-use servoscope_engine::report::{write_report, Ladder, Report, Section, TextTable};
+use servoscope_engine::analysis::freq::frf;
+use servoscope_engine::report::{write_report, FrfCurve, FrfPlot, Ladder, Report, Section, TextTable};
 use servoscope_engine::Result;
 use std::path::Path;
 
@@ -78,13 +79,34 @@ fn table(cmp: &Comparison) -> TextTable {
     }
 }
 
-/// A comparison report: the table, the plots with failure regions shaded.
-pub fn comparison_report(
-    dir: &Path,
-    title: &str,
-    cmp: &Comparison,
-    regions: Vec<Region>,
-) -> Result<()> {
+/// Bode comparisons (H1, Welch, coherence gate 0.9) from the first driven input to every
+/// measured channel, for experiments rich enough in frequency (more than 8 coherent bins).
+pub fn bode_plots(cmp: &Comparison, exps: &[Experiment], inports: &[String]) -> Vec<FrfPlot> {
+    let mut out = Vec::new();
+    for fit in &cmp.experiments {
+        let Some(exp) = exps.iter().find(|e| e.name == fit.name) else { continue };
+        let Some((input, u)) = inports.iter().find_map(|n| exp.table.column(n).filter(|c| c.iter().any(|v| *v != c[0])).map(|c| (n.clone(), c))) else { continue };
+        let fs = 1.0 / ((fit.time[fit.time.len() - 1] - fit.time[0]) / (fit.time.len() - 1) as f64);
+        for (c, ch) in fit.channels.iter().enumerate() {
+            let measured = frf(u, &fit.measured[c], fs, 1024);
+            if measured.gate(0.9).len() <= 8 {
+                continue;
+            }
+            let model = frf(u, &fit.simulated[c], fs, 1024);
+            out.push(FrfPlot {
+                title: format!("{}: {} / {}", fit.name, ch.channel, input),
+                input: input.clone(),
+                output: ch.channel.clone(),
+                curves: vec![FrfCurve { label: "measured".into(), frf: measured }, FrfCurve { label: "model".into(), frf: model }],
+                min_coherence: Some(0.9),
+            });
+        }
+    }
+    out
+}
+
+/// A comparison report: the table, the plots with failure regions shaded, Bode plots.
+pub fn comparison_report(dir: &Path, title: &str, cmp: &Comparison, regions: Vec<Region>, frfs: Vec<FrfPlot>) -> Result<()> {
     let report = Report {
         title: title.to_string(),
         sections: vec![Section {
@@ -95,7 +117,7 @@ pub fn comparison_report(
         fits: cmp.experiments.clone(),
         regions,
         ladders: Vec::new(),
-        frfs: Vec::new(),
+        frfs,
     };
     let index = write_report(dir, &report)?;
     println!("report: {}", index.display());
