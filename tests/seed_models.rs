@@ -76,7 +76,7 @@ fn every_model_compiles_and_runs() {
         .unwrap()
         .filter_map(|e| e.ok())
         .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| n.ends_with(".ron"))
+        .filter(|n| n.ends_with(".ron") && !n.ends_with("_suite.ron"))
         .collect();
     names.sort();
     assert!(names.len() >= 12, "{names:?}");

@@ -306,7 +306,17 @@ pub fn diagnose(
                     .iter()
                     .map(|k| (k.clone(), nominal_scope[k]))
                     .collect();
+                let nominal_base = from_nominal.clone();
                 from_nominal.extend(c.params.iter().map(|(k, v)| (k.clone(), v.0)));
+                // Starts: the screened values on the calibrated or the nominal parameters,
+                // and every catalogued start of the effect on the nominal parameters (the
+                // calibration may have bent them to mimic the effect).
+                let mut starts = vec![Scope::new(), from_nominal];
+                for st in e.starts {
+                    let mut sc = nominal_base.clone();
+                    sc.extend(names.iter().cloned().zip(st.iter().copied()));
+                    starts.push(sc);
+                }
                 let (res, _) = fit_model(
                     &m,
                     registry,
@@ -314,7 +324,7 @@ pub fn diagnose(
                     sim,
                     &noise,
                     &opts.fit,
-                    &[Scope::new(), from_nominal],
+                    &starts,
                     None,
                 )
                 .ok()?;
