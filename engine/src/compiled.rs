@@ -130,6 +130,15 @@ pub struct Compiled {
     pub(crate) every_step: Vec<usize>,
 }
 
+/// Copies a block's inputs from the signal buffer into `scratch`; returns them.
+#[inline]
+fn gather<'a>(s: &Slot, input_map: &[usize], signals: &[f64], scratch: &'a mut [f64]) -> &'a [f64] {
+    for (k, &src) in input_map[s.inputs.clone()].iter().enumerate() {
+        scratch[k] = signals[src];
+    }
+    &scratch[..s.inputs.len()]
+}
+
 /// Evaluates one block's outputs into the signal buffer.
 #[inline]
 #[allow(clippy::too_many_arguments)]
@@ -145,13 +154,9 @@ fn eval_block(
     scratch_u: &mut [f64],
 ) {
     let s = &slots[b];
-    let n = s.inputs.len();
-    for (k, &src) in input_map[s.inputs.clone()].iter().enumerate() {
-        scratch_u[k] = signals[src];
-    }
     let io = Io {
         t,
-        u: &scratch_u[..n],
+        u: gather(s, input_map, signals, scratch_u),
         x: &x[s.states.clone()],
         d: &d[s.discrete.clone()],
     };
@@ -256,13 +261,9 @@ impl Compiled {
             if s.states.is_empty() {
                 continue;
             }
-            let n = s.inputs.len();
-            for (k, &src) in self.input_map[s.inputs.clone()].iter().enumerate() {
-                self.scratch_u[k] = self.signals[src];
-            }
             let io = Io {
                 t,
-                u: &self.scratch_u[..n],
+                u: gather(s, &self.input_map, &self.signals, &mut self.scratch_u),
                 x: &x[s.states.clone()],
                 d: &self.d[s.discrete.clone()],
             };
@@ -343,14 +344,10 @@ impl Compiled {
         let mut k = 0;
         for (ti, &b) in lp.torn.iter().enumerate() {
             let s = &slots[b];
-            let n_in = s.inputs.len();
-            for (j, &src) in input_map[s.inputs.clone()].iter().enumerate() {
-                scratch_u[j] = signals[src];
-            }
             let n_out = s.outputs.len();
             let io = Io {
                 t,
-                u: &scratch_u[..n_in],
+                u: gather(s, input_map, signals, scratch_u),
                 x: &x[s.states.clone()],
                 d: &d[s.discrete.clone()],
             };
@@ -474,13 +471,9 @@ impl Compiled {
             if s.crossings.is_empty() {
                 continue;
             }
-            let n = s.inputs.len();
-            for (k, &src) in self.input_map[s.inputs.clone()].iter().enumerate() {
-                self.scratch_u[k] = self.signals[src];
-            }
             let io = Io {
                 t,
-                u: &self.scratch_u[..n],
+                u: gather(s, &self.input_map, &self.signals, &mut self.scratch_u),
                 x: &x[s.states.clone()],
                 d: &self.d[s.discrete.clone()],
             };
@@ -495,15 +488,12 @@ impl Compiled {
         x: &mut [f64],
         f: impl FnOnce(&mut dyn Block, f64, &[f64], &mut [f64], &mut [f64]),
     ) {
-        let s = self.slots[b].clone();
-        let n = s.inputs.len();
-        for (k, &src) in self.input_map[s.inputs.clone()].iter().enumerate() {
-            self.scratch_u[k] = self.signals[src];
-        }
+        let s = &self.slots[b];
+        let u = gather(s, &self.input_map, &self.signals, &mut self.scratch_u);
         f(
             self.blocks[b].as_mut(),
             t,
-            &self.scratch_u[..n],
+            u,
             &mut x[s.states.clone()],
             &mut self.d[s.discrete.clone()],
         );

@@ -2,13 +2,15 @@
 //! from comparisons and diagnoses.
 
 use servoscope_engine::analysis::diagnose::Diagnosis;
+use servoscope_engine::analysis::freq::frf;
 use servoscope_engine::analysis::regions::{
     experiment_regions, failure_regions, rank, Region, RegionKind, RegionOptions,
 };
 use servoscope_engine::analysis::Comparison;
 use servoscope_engine::experiment::Experiment;
-use servoscope_engine::analysis::freq::frf;
-use servoscope_engine::report::{write_report, FrfCurve, FrfPlot, Ladder, Report, Section, TextTable};
+use servoscope_engine::report::{
+    write_report, FrfCurve, FrfPlot, Ladder, Report, Section, TextTable,
+};
 use servoscope_engine::Result;
 use std::path::Path;
 
@@ -84,8 +86,17 @@ fn table(cmp: &Comparison) -> TextTable {
 pub fn bode_plots(cmp: &Comparison, exps: &[Experiment], inports: &[String]) -> Vec<FrfPlot> {
     let mut out = Vec::new();
     for fit in &cmp.experiments {
-        let Some(exp) = exps.iter().find(|e| e.name == fit.name) else { continue };
-        let Some((input, u)) = inports.iter().find_map(|n| exp.table.column(n).filter(|c| c.iter().any(|v| *v != c[0])).map(|c| (n.clone(), c))) else { continue };
+        let Some(exp) = exps.iter().find(|e| e.name == fit.name) else {
+            continue;
+        };
+        let Some((input, u)) = inports.iter().find_map(|n| {
+            exp.table
+                .column(n)
+                .filter(|c| c.iter().any(|v| *v != c[0]))
+                .map(|c| (n.clone(), c))
+        }) else {
+            continue;
+        };
         let fs = 1.0 / ((fit.time[fit.time.len() - 1] - fit.time[0]) / (fit.time.len() - 1) as f64);
         for (c, ch) in fit.channels.iter().enumerate() {
             let measured = frf(u, &fit.measured[c], fs, 1024);
@@ -97,7 +108,16 @@ pub fn bode_plots(cmp: &Comparison, exps: &[Experiment], inports: &[String]) -> 
                 title: format!("{}: {} / {}", fit.name, ch.channel, input),
                 input: input.clone(),
                 output: ch.channel.clone(),
-                curves: vec![FrfCurve { label: "measured".into(), frf: measured }, FrfCurve { label: "model".into(), frf: model }],
+                curves: vec![
+                    FrfCurve {
+                        label: "measured".into(),
+                        frf: measured,
+                    },
+                    FrfCurve {
+                        label: "model".into(),
+                        frf: model,
+                    },
+                ],
                 min_coherence: Some(0.9),
             });
         }
@@ -106,7 +126,13 @@ pub fn bode_plots(cmp: &Comparison, exps: &[Experiment], inports: &[String]) -> 
 }
 
 /// A comparison report: the table, the plots with failure regions shaded, Bode plots.
-pub fn comparison_report(dir: &Path, title: &str, cmp: &Comparison, regions: Vec<Region>, frfs: Vec<FrfPlot>) -> Result<()> {
+pub fn comparison_report(
+    dir: &Path,
+    title: &str,
+    cmp: &Comparison,
+    regions: Vec<Region>,
+    frfs: Vec<FrfPlot>,
+) -> Result<()> {
     let report = Report {
         title: title.to_string(),
         sections: vec![Section {

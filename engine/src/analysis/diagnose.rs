@@ -317,17 +317,8 @@ pub fn diagnose(
                     sc.extend(names.iter().cloned().zip(st.iter().copied()));
                     starts.push(sc);
                 }
-                let (res, _) = fit_model(
-                    &m,
-                    registry,
-                    exps,
-                    sim,
-                    &noise,
-                    &opts.fit,
-                    &starts,
-                    None,
-                )
-                .ok()?;
+                let (res, _) =
+                    fit_model(&m, registry, exps, sim, &noise, &opts.fit, &starts, None).ok()?;
                 Some(candidate(
                     &e,
                     &c.block,
