@@ -33,6 +33,8 @@ pub enum Command {
     Fit(FitArgs),
     /// List the effect catalog.
     Effects,
+    /// Linearise a model at rest (or at given inputs) and print its Bode response.
+    Bode(BodeArgs),
     /// ARX identification (seed 002): fit y(k) from past outputs and inputs on one record,
     /// validate on another.
     Arx(ArxArgs),
@@ -40,6 +42,32 @@ pub enum Command {
     Diagnose(DiagnoseArgs),
     /// Add an effect to a model and fit it: writes a new model.
     Apply(ApplyArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct BodeArgs {
+    pub model: PathBuf,
+    /// Input (root inport).
+    #[arg(long)]
+    pub from: String,
+    /// Output (root outport).
+    #[arg(long)]
+    pub to: String,
+    /// Operating point: inport values (SI), e.g. --at f_load=-2000.
+    #[arg(long = "at", value_name = "NAME=VALUE")]
+    pub at: Vec<String>,
+    /// Frequency range (Hz) and points.
+    #[arg(long, default_value_t = 0.5)]
+    pub f_lo: f64,
+    #[arg(long, default_value_t = 100.0)]
+    pub f_hi: f64,
+    #[arg(long, default_value_t = 25)]
+    pub points: usize,
+    /// Write the response as CSV (f, gain dB, phase deg).
+    #[arg(long, short)]
+    pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub sim: SimArgs,
 }
 
 #[derive(Args, Debug)]

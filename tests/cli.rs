@@ -115,3 +115,44 @@ fn fit_never_overwrites_its_input_model() {
     assert!(!ok && err.contains("refusing to overwrite"), "{err}");
     assert_eq!(std::fs::read_to_string(&m).unwrap(), before);
 }
+
+#[test]
+fn bode_prints_the_linearised_closed_loop_response() {
+    let (ok, out, err) = servoscope(
+        &[
+            "bode",
+            &model(),
+            "--from",
+            "x_cmd",
+            "--to",
+            "x",
+            "--f-lo",
+            "6",
+            "--f-hi",
+            "10",
+            "--points",
+            "2",
+        ],
+        &root(),
+    );
+    assert!(ok, "{err}");
+    let rows: Vec<Vec<f64>> = out
+        .lines()
+        .filter_map(|l| {
+            l.split_whitespace()
+                .map(|v| v.parse().ok())
+                .collect::<Option<Vec<f64>>>()
+        })
+        .filter(|r| r.len() == 3)
+        .collect();
+    assert_eq!(rows.len(), 2, "{out}");
+    // reference: about -0.35 dB / -60 deg at 6 Hz and -1.7 dB / -104 deg at 10 Hz
+    assert!(
+        (rows[0][1] + 0.35).abs() < 0.05 && (rows[0][2] + 60.0).abs() < 2.0,
+        "{out}"
+    );
+    assert!(
+        (rows[1][1] + 1.7).abs() < 0.1 && (rows[1][2] + 104.0).abs() < 2.0,
+        "{out}"
+    );
+}

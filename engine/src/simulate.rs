@@ -226,6 +226,7 @@ pub fn simulate(
         quantities: channels.iter().map(|c| c.quantity).collect(),
         values: vec![Vec::with_capacity(out_times.len()); channels.len()],
         stats: RunStats::default(),
+        final_state: Vec::new(),
     };
     let mut breaks: Vec<f64> = spec
         .breakpoints
@@ -405,6 +406,7 @@ pub fn simulate(
     progress(1.0);
     stats.rhs_evals = sys.rhs_evals;
     trace.stats = stats;
+    trace.final_state = x;
     Ok(trace)
 }
 

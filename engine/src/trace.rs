@@ -12,6 +12,8 @@ pub struct Trace {
     pub values: Vec<Vec<f64>>,
     /// What the run cost.
     pub stats: RunStats,
+    /// The continuous state at the end of the run (operating points, warm starts).
+    pub final_state: Vec<f64>,
 }
 
 /// Work done by one simulation.

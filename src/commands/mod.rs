@@ -1,6 +1,7 @@
 //! One module per command; each is a thin layer over library calls.
 
 mod arx;
+mod bode;
 mod check;
 mod common;
 mod compare;
@@ -22,6 +23,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         Command::Fit(a) => fit::fit(&a),
         Command::Effects => diagnose::list_effects(),
         Command::Arx(a) => arx::arx(&a),
+        Command::Bode(a) => bode::bode(&a),
         Command::Diagnose(a) => diagnose::diagnose(&a),
         Command::Apply(a) => diagnose::apply(&a),
     }
