@@ -5,8 +5,8 @@ use super::common::{
 };
 use super::compare::print_comparison;
 use crate::args::FitArgs;
-use servoscope_engine::analysis::fit::{noise_map, Objective};
-use servoscope_engine::analysis::{fit as run_fit, uncertain_params, FitOptions};
+use servoscope_engine::analysis::fit::{fit_global, noise_map, Objective};
+use servoscope_engine::analysis::{uncertain_params, FitOptions};
 use servoscope_engine::{Error, Result};
 
 pub fn fit(a: &FitArgs) -> Result<()> {
@@ -51,7 +51,7 @@ pub fn fit(a: &FitArgs) -> Result<()> {
             b.tick();
         }
     };
-    let result = run_fit(&obj, &params, &start, &FitOptions::default(), &progress)?;
+    let result = fit_global(&obj, &params, &start, &FitOptions::default(), &progress)?;
     if let Some(b) = bar {
         b.finish_and_clear();
     }

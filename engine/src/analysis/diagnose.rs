@@ -3,7 +3,9 @@
 //! added parameters (BIC: ln N each), confirm the best by cross-validation across the
 //! experiment files, and explain the winners with the evidence from the comparison.
 
-use super::fit::{fit, noise_map, uncertain_params, FitOptions, FitParam, FitResult, Objective};
+use super::fit::{
+    fit_global, noise_map, uncertain_params, FitOptions, FitParam, FitResult, Objective,
+};
 use super::metrics::Comparison;
 use crate::diagram::{Diagram, Simulation};
 use crate::effect::Effect;
@@ -167,7 +169,7 @@ pub fn fit_model(
             start = sets[i].clone();
         }
     }
-    let res = fit(&obj, &params, &start, opts, &|_, _| {})?;
+    let res = fit_global(&obj, &params, &start, opts, &|_, _| {})?;
     Ok((res, params))
 }
 

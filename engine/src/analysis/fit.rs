@@ -268,17 +268,12 @@ pub fn fit(
     progress: &(dyn Fn(usize, f64) + Sync),
 ) -> Result<FitResult> {
     let p = params.len();
-    let to_si = |z: &[f64]| -> Vec<f64> {
-        params
-            .iter()
-            .zip(z)
-            .map(|(fp, zi)| fp.lo + zi.clamp(0.0, 1.0) * (fp.hi - fp.lo))
-            .collect()
-    };
+    let to_si =
+        |z: &[f64]| -> Vec<f64> { params.iter().zip(z).map(|(fp, zi)| fp.value(*zi)).collect() };
     let mut z: Vec<f64> = params
         .iter()
         .zip(start)
-        .map(|(fp, v)| ((v - fp.lo) / (fp.hi - fp.lo)).clamp(0.0, 1.0))
+        .map(|(fp, v)| fp.coordinate(*v))
         .collect();
     let mut sims = obj.exps.len();
     let r0 = obj
@@ -410,6 +405,50 @@ pub fn fit(
         iterations,
         sims,
     )
+}
+
+/// Levenberg-Marquardt with a global fallback: when the local fit ends far above the
+/// noise (chi-square per residual above 2), it restarts from the best of a one-at-a-time
+/// design over the bounds (each parameter at 20 % and 80 % of its range) and keeps the
+/// better answer.
+pub fn fit_global(
+    obj: &Objective,
+    params: &[FitParam],
+    start: &[f64],
+    opts: &FitOptions,
+    progress: &(dyn Fn(usize, f64) + Sync),
+) -> Result<FitResult> {
+    let local = fit(obj, params, start, opts, progress)?;
+    if local.chi2_after <= 2.0 * local.n_residuals as f64 || params.is_empty() {
+        return Ok(local);
+    }
+    let mut designs = Vec::new();
+    for j in 0..params.len() {
+        for z in [0.2, 0.8] {
+            let mut v = local.values.clone();
+            v[j] = params[j].value(z);
+            designs.push(v);
+        }
+    }
+    let scores = obj.residuals_many(params, &designs);
+    let best = scores
+        .iter()
+        .enumerate()
+        .filter_map(|(i, r)| r.as_ref().map(|r| (i, chi2(r))))
+        .min_by(|a, b| a.1.total_cmp(&b.1));
+    let Some((i, c)) = best else { return Ok(local) };
+    if c >= local.chi2_after {
+        return Ok(local);
+    }
+    let mut again = fit(obj, params, &designs[i], opts, progress)?;
+    if again.chi2_after < local.chi2_after {
+        again.initial = start.to_vec();
+        again.chi2_before = local.chi2_before;
+        again.simulations += local.simulations + designs.len() * obj.exps.len();
+        Ok(again)
+    } else {
+        Ok(local)
+    }
 }
 
 /// Broyden's rank-one update of the Jacobian (columns) after a step z -> z_new.
