@@ -52,6 +52,15 @@ impl Effect {
             .collect()
     }
 
+    /// The catalogued starting points for `block`, as model-parameter values.
+    pub fn start_scopes(&self, block: &str) -> Vec<crate::expr::Scope> {
+        let names = self.param_names(block);
+        self.starts
+            .iter()
+            .map(|s| names.iter().cloned().zip(s.iter().copied()).collect())
+            .collect()
+    }
+
     /// A new diagram with the effect on `block`: its parameters declared (at their
     /// "off" values, with bounds) and the block rewritten. The input is untouched.
     pub fn apply(&self, d: &Diagram, block: &str) -> Result<Diagram, String> {

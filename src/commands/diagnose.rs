@@ -219,12 +219,7 @@ pub fn apply(a: &ApplyArgs) -> Result<()> {
         diagram: d,
         source: model.source.clone(),
     };
-    let names = e.param_names(&block);
-    let starts: Vec<servoscope_engine::expr::Scope> = e
-        .starts
-        .iter()
-        .map(|s| names.iter().cloned().zip(s.iter().copied()).collect())
-        .collect();
+    let starts = e.start_scopes(&block);
     let (res, params) = fit_model(
         &new_model,
         &reg,

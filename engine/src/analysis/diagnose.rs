@@ -257,11 +257,7 @@ pub fn diagnose(
                 source: model.source.clone(),
             };
             let names = e.param_names(b);
-            let starts: Vec<Scope> = e
-                .starts
-                .iter()
-                .map(|s| names.iter().cloned().zip(s.iter().copied()).collect())
-                .collect();
+            let starts = e.start_scopes(b);
             let (res, _) = fit_model(
                 &m,
                 registry,
@@ -314,9 +310,9 @@ pub fn diagnose(
                 // and every catalogued start of the effect on the nominal parameters (the
                 // calibration may have bent them to mimic the effect).
                 let mut starts = vec![Scope::new(), from_nominal];
-                for st in e.starts {
+                for st in e.start_scopes(&c.block) {
                     let mut sc = nominal_base.clone();
-                    sc.extend(names.iter().cloned().zip(st.iter().copied()));
+                    sc.extend(st);
                     starts.push(sc);
                 }
                 let (res, _) =

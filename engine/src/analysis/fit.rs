@@ -291,7 +291,7 @@ pub fn fit(
     let mut iterations = 0;
     let mut jac: Vec<Vec<f64>> = Vec::new();
     let mut since_fd = usize::MAX;
-    for it in 0..opts.max_iterations {
+    'iterations: for it in 0..opts.max_iterations {
         iterations = it + 1;
         progress(it, cost);
         if since_fd >= opts.refresh.max(1) {
@@ -364,19 +364,7 @@ pub fn fit(
                         // judge convergence with a fresh Jacobian
                         since_fd = usize::MAX;
                     } else if rel < opts.tolerance {
-                        return finish(
-                            obj,
-                            params,
-                            start,
-                            &z,
-                            &to_si,
-                            &jac,
-                            cost,
-                            chi2_before,
-                            r.len(),
-                            iterations,
-                            sims,
-                        );
+                        break 'iterations;
                     }
                     break;
                 }
