@@ -265,6 +265,7 @@ pub fn simulate(
         rhs_evals: 0,
     };
     let mut stats = RunStats::default();
+    let mut stalled_events = 0usize;
     let (mut oi, mut bi) = (0usize, 0usize);
     sys.outputs_at(t, &x)?;
     let mut last_report = t;
@@ -366,6 +367,14 @@ pub fn simulate(
                 }
             }
             t_event = b;
+            if t_event - t_prev <= STALLED_EVENT_SPAN * t_event.abs().max(1e-3) {
+                stalled_events += 1;
+                if stalled_events > MAX_STALLED_EVENTS {
+                    return Err(chattering(sys.model, &g0, &g1, t_event).into());
+                }
+            } else {
+                stalled_events = 0;
+            }
         }
         if interpolate {
             while oi < out_times.len() && out_times[oi] <= t_event && out_times[oi] > t_prev {
@@ -411,6 +420,29 @@ pub fn simulate(
 }
 
 /// Replaces the solver's `#i` state index by the state's name.
+/// Events located at the very start of their step (within this fraction of the time;
+/// a crossing function of order one resolves about sqrt(eps) in time) this many times in
+/// a row mean a zero crossing that fires again at once (Zeno chattering): stop with an
+/// error instead of crawling.
+const MAX_STALLED_EVENTS: usize = 1000;
+const STALLED_EVENT_SPAN: f64 = 1e-7;
+
+/// The error for a crossing that keeps firing at `t`: names its block.
+fn chattering(model: &Compiled, g0: &[f64], g1: &[f64], t: f64) -> SimError {
+    let block = (0..g0.len())
+        .find(|&k| (g0[k] < 0.0) != (g1[k] < 0.0))
+        .and_then(|k| model.crossing_owner(k))
+        .map(|(b, local)| format!("zero crossing {local} of block '{}'", model.info[b].path))
+        .unwrap_or_else(|| "a zero crossing".into());
+    SimError::Other {
+        t,
+        message: format!(
+            "{block} fires again at the same instant {MAX_STALLED_EVENTS} times (chattering); \
+             check that block's switching condition or add hysteresis"
+        ),
+    }
+}
+
 fn name_state(e: SimError, model: &Compiled) -> Error {
     match e {
         SimError::StepTooSmall { t, h, state } => {

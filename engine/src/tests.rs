@@ -112,10 +112,12 @@ fn node(_: &Params) -> ParamResult<Built> {
     ))
 }
 
-/// Mass under a constant force with an inelastic end stop at x_max.
+/// Mass under a constant force with an inelastic end stop at x_max (`hold: 0` makes it
+/// bounce off with zero speed and hit again at once: a Zeno stop).
 struct StopMass {
     force: f64,
     x_max: f64,
+    hold: bool,
 }
 impl Block for StopMass {
     fn outputs(&self, io: &Io, y: &mut [f64]) {
@@ -130,19 +132,20 @@ impl Block for StopMass {
         g[0] = if io.d[0] > 0.5 {
             1.0
         } else {
-            io.x[0] - self.x_max
+            self.x_max - io.x[0]
         };
     }
     fn on_zero_crossing(&mut self, _k: usize, _t: f64, _u: &[f64], x: &mut [f64], d: &mut [f64]) {
         x[0] = self.x_max;
         x[1] = 0.0;
-        d[0] = 1.0;
+        d[0] = if self.hold { 1.0 } else { 0.0 };
     }
 }
 fn stop_mass(p: &Params) -> ParamResult<Built> {
     let b = StopMass {
         force: p.number("force", 1.0)?,
         x_max: p.number("x_max", 1.0)?,
+        hold: p.number("hold", 1.0)? != 0.0,
     };
     Ok(Built::new(
         BlockSpec::new()
@@ -328,6 +331,34 @@ fn end_stop_is_hit_at_the_analytic_time() {
         assert!(
             (x[x.len() - 1] - 0.5).abs() < 1e-9,
             "{solver}: stays at the stop"
+        );
+    }
+}
+
+#[test]
+fn a_crossing_that_fires_again_at_once_stops_the_run_naming_its_block() {
+    let text = r#"(blocks: {"m": (kind: "stop_mass", params: {"force": 1.0, "x_max": 0.5, "hold": 0})}, outports: [(name: "x", from: "m.x")])"#;
+    for solver in ["stiff", "dopri5", "rk4"] {
+        let mut m = model(text).unwrap();
+        let sim = Simulation {
+            solver: solver.into(),
+            dt: Some(1e-3),
+            ..Simulation::default()
+        };
+        let spec = RunSpec {
+            t_start: 0.0,
+            t_end: 2.0,
+            ..RunSpec::default()
+        };
+        let mut inputs = Inputs::none(&m);
+        let err = simulate(&mut m, &sim, &mut inputs, &spec, &mut |_| true)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.starts_with("at t = 1.0000")
+                && err.contains("zero crossing 0 of block 'm'")
+                && err.contains("chattering"),
+            "{solver}: {err}"
         );
     }
 }

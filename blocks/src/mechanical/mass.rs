@@ -41,6 +41,11 @@ impl Link {
     }
 }
 
+/// How far (m) the rod may pass a stop before the impact fires: a rod resting exactly on
+/// a stop with a near-zero force would otherwise re-trigger the impact on round-off
+/// (1e-15 m) at the same instant for ever.
+const CONTACT_TOL: f64 = 1e-10;
+
 /// Translational mass of the piston, rod and load (ddv_actuator.md piston and load;
 /// Hussain thesis seed 000 mass-spring-damper with LuGre; effects.md
 /// `stribeck_friction`, `lugre_friction`, `attachment_compliance`, `backlash`).
@@ -61,7 +66,7 @@ impl Link {
 ///   (bristle state `z`).
 ///
 /// End stops on the rod (`x_min`, `x_max`; `|value| >= 1e30` = none): zero crossing
-/// `x_max - x` (resp. `x - x_min`) locates the impact; there `x` is clamped, `v = 0`, and
+/// `x_max + 1e-10 m - x` (resp. `x - x_min + 1e-10 m`) locates the impact; there `x` is clamped, `v = 0`, and
 /// if the net rod force pushes into the stop the rod is held (discrete mode) with
 /// `dx/dt = dv/dt = 0`. While held, the zero crossing is the net force itself; when it
 /// reverses the rod is released. No chattering: the held rod has no dynamics.
@@ -178,12 +183,12 @@ impl Block for Mass {
         g[0] = match self.x_max {
             None => 1.0,
             Some(_) if mode > 0.0 => f_net,
-            Some(xm) => xm - io.x[0],
+            Some(xm) => xm + CONTACT_TOL - io.x[0],
         };
         g[1] = match self.x_min {
             None => 1.0,
             Some(_) if mode < 0.0 => -f_net,
-            Some(xm) => io.x[0] - xm,
+            Some(xm) => io.x[0] - xm + CONTACT_TOL,
         };
     }
 
@@ -373,6 +378,49 @@ mod tests {
         let want = 0.01 - 100.0 * (t - 0.2) * (t - 0.2) / 40.0;
         assert!((y[0] - want).abs() < 2e-4, "{} vs {want}", y[0]);
         assert!(y[1] < 0.0);
+    }
+
+    #[test]
+    fn rod_resting_on_its_stop_stays_there_until_the_force_pulls_it_away() {
+        use servoscope_engine::experiment::Model;
+        use servoscope_engine::expr::Scope;
+        use servoscope_engine::{load::parse_diagram, simulate, Inputs, RunSpec, Series};
+        // At rest on x_min = 0 while f = -sin(2 pi t) pushes into the stop, then
+        // free: x = (t - 0.5)/(2 pi m) - sin(2 pi t)... integrated from the release.
+        let text = r#"(
+            inports: [(name: "f", quantity: force)],
+            blocks: {
+                "load": (kind: "constant", params: {"value": 0.0, "quantity": "force"}),
+                "m": (kind: "mass", params: {"m": 1.0, "b": 0.0, "x_min": 0.0, "x_max": 1.0}),
+            },
+            wires: [(from: "f", to: ["m.f"]), (from: "load.y", to: ["m.f_ext"])],
+            outports: [(name: "x", from: "m.x")],
+        )"#;
+        let model = Model::from_diagram(parse_diagram(text, "rest.ron").unwrap());
+        let mut c = model.compile(&crate::registry(), &Scope::new()).unwrap();
+        let tau = std::f64::consts::TAU;
+        let t: Vec<f64> = (0..=4000).map(|i| i as f64 * 2.5e-4).collect();
+        let f: Vec<f64> = t.iter().map(|t| -(tau * t).sin()).collect();
+        let mut inputs = Inputs::none(&c);
+        inputs.series[0] = Some(Series::new(t.clone(), f));
+        let mut sim = model.diagram.simulation.clone();
+        sim.rtol = 1e-9;
+        sim.atol = 1e-12;
+        let spec = RunSpec {
+            t_start: 0.0,
+            t_end: 0.75,
+            output_times: Some(t[..=3000].to_vec()),
+            ..RunSpec::default()
+        };
+        let tr = simulate(&mut c, &sim, &mut inputs, &spec, &mut |_| true).unwrap();
+        let x = tr.channel("x").unwrap();
+        for (t, x) in tr.time.iter().zip(x) {
+            // Released at 0.5 s: x = (s/tau + sin(tau s)/tau^2) with s = t - 0.5,
+            // from a = sin(tau s) (one kg, the force pulls away).
+            let s = (t - 0.5).max(0.0);
+            let want = s / tau - (tau * s).sin() / (tau * tau);
+            assert!((x - want).abs() < 1e-6, "t {t}: x {x} vs {want}");
+        }
     }
 
     #[test]
