@@ -58,3 +58,50 @@ fn each_bad_input_gets_its_message() {
     }
     assert!(failures.is_empty(), "\n{}", failures.join("\n"));
 }
+
+/// 2 GiB data files (sparse, so the test writes almost nothing): refused from the first
+/// megabytes with the same one-line messages, never read whole.
+#[test]
+fn two_gigabyte_files_are_streamed_and_refused_early() {
+    let tmp = tempfile::tempdir().unwrap();
+    let model = common::root().join("models/ddv_actuator.ron");
+    let cases = [
+        ("zeros.csv", &b""[..], "not a text CSV file"),
+        (
+            "no_line_breaks.csv",
+            &b"t,x_cmd,f_load\n0,0,0\n"[..],
+            "row 3: a line longer than 1 MiB",
+        ),
+    ];
+    for (name, start, expected) in cases {
+        let path = tmp.path().join(name);
+        // Text past the first kilobyte (the text check), then a hole up to 2 GiB.
+        let mut bytes = start.to_vec();
+        if !start.is_empty() {
+            bytes.resize(start.len() + 4096, b'0');
+        }
+        std::fs::write(&path, bytes).unwrap();
+        let file = std::fs::OpenOptions::new().write(true).open(&path).unwrap();
+        file.set_len(2 << 30).unwrap();
+        let out = tmp.path().join(format!("{name}.out.csv"));
+        let res = Command::new(env!("CARGO_BIN_EXE_servoscope"))
+            .arg("run")
+            .arg(&model)
+            .arg("--data")
+            .arg(&path)
+            .arg("-o")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&res.stderr);
+        assert!(
+            !res.status.success()
+                && err.trim().lines().count() == 1
+                && err.contains(expected)
+                && !out.exists(),
+            "{name}: exit {:?}, stderr: {}",
+            res.status.code(),
+            err.trim()
+        );
+    }
+}

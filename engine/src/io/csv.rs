@@ -20,6 +20,9 @@ use std::sync::atomic::{AtomicU32, Ordering};
 
 /// How many bytes at the start of a file are looked at to sniff the separator.
 const SNIFF_BYTES: usize = 64 * 1024;
+/// The longest line accepted: longer ones are not row-per-line data (a binary blob, a
+/// file without line breaks) and would otherwise be buffered whole.
+const MAX_LINE_BYTES: usize = 1 << 20;
 /// How many bytes at the start of a file must be text (no NUL, valid UTF-8).
 const TEXT_CHECK_BYTES: usize = 1024;
 const BOM: &[u8] = b"\xEF\xBB\xBF";
@@ -186,11 +189,14 @@ pub fn read_table_from(mut reader: impl Read, source: &str, opts: &ReadOptions) 
         .flexible(true)
         .trim(::csv::Trim::All)
         .buffer_capacity(SNIFF_BYTES)
-        .from_reader(io::Cursor::new(head).chain(reader));
+        .from_reader(LineGuard::new(io::Cursor::new(head).chain(reader)));
     let mut rec = ::csv::ByteRecord::new();
     let mut next = |rec: &mut ::csv::ByteRecord| -> Result<bool> {
         loop {
             let more = rdr.read_byte_record(rec).map_err(|e| match e.kind() {
+                ::csv::ErrorKind::Io(e) if e.kind() == io::ErrorKind::InvalidData => {
+                    data(e.to_string())
+                }
                 ::csv::ErrorKind::Io(e) => Error::Load(format!("{source}: cannot read: {e}")),
                 _ => data(e.to_string()),
             })?;
@@ -528,6 +534,50 @@ fn sniff(head: &[u8]) -> Result<u8, String> {
         }
     }
     Ok(delimiter)
+}
+
+/// A reader that fails, naming the row, once a line exceeds [`MAX_LINE_BYTES`], so that
+/// a huge file without line breaks is refused after a megabyte instead of read whole.
+struct LineGuard<R> {
+    inner: R,
+    /// Bytes since the last line break, and the 1-based line they belong to.
+    run: usize,
+    line: u64,
+}
+
+impl<R: Read> LineGuard<R> {
+    fn new(inner: R) -> Self {
+        LineGuard {
+            inner,
+            run: 0,
+            line: 1,
+        }
+    }
+}
+
+impl<R: Read> Read for LineGuard<R> {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        for &b in &buf[..n] {
+            if b == b'\n' {
+                self.run = 0;
+                self.line += 1;
+            } else {
+                self.run += 1;
+            }
+        }
+        if self.run > MAX_LINE_BYTES {
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidData,
+                format!(
+                    "row {}: a line longer than {} MiB; not a CSV data file (one row per line)",
+                    self.line,
+                    MAX_LINE_BYTES >> 20
+                ),
+            ));
+        }
+        Ok(n)
+    }
 }
 
 /// How often `byte` occurs in `line` outside double quotes.
@@ -1036,6 +1086,19 @@ mod tests {
         assert_eq!(
             msg,
             "file.csv: missing column 'zzzzzz' (columns: t, x_cmd, p_a); use --map zzzzzz=COLUMN (also missing: 'pb')"
+        );
+    }
+
+    #[test]
+    fn a_huge_line_is_refused_after_a_megabyte_not_read_whole() {
+        // 4 GiB of digits after a header and one row, produced lazily: the reader must
+        // stop at the line limit (it would take minutes and gigabytes otherwise).
+        let endless = io::repeat(b'7').take(4 << 30);
+        let text = io::Cursor::new(b"t,x\n0,1\n".to_vec()).chain(endless);
+        let err = data_err(read_table_from(text, "big.csv", &ReadOptions::default()));
+        assert_eq!(
+            err,
+            "big.csv: row 3: a line longer than 1 MiB; not a CSV data file (one row per line)"
         );
     }
 
