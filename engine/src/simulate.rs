@@ -190,6 +190,19 @@ pub fn simulate(
             solver::SOLVER_NAMES.join(", ")
         ))
     })?;
+    for (name, v) in [("rtol", sim.rtol), ("atol", sim.atol)] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(Error::Usage(format!(
+                "simulation.{name} must be a positive number, got {v}"
+            )));
+        }
+    }
+    if !(spec.t_start.is_finite() && spec.t_end.is_finite()) {
+        return Err(Error::Usage(format!(
+            "start and end time must be finite, got {} and {}",
+            spec.t_start, spec.t_end
+        )));
+    }
     if spec.t_end.partial_cmp(&spec.t_start) != Some(std::cmp::Ordering::Greater) {
         return Err(Error::Usage(format!(
             "end time {} must be after start time {}",
@@ -212,9 +225,16 @@ pub fn simulate(
             .filter(|t| *t >= spec.t_start && *t <= spec.t_end)
             .collect(),
         None => {
-            let k = ((spec.t_end - spec.t_start) / sim.output_dt)
-                .round()
-                .max(1.0) as usize;
+            let k = ((spec.t_end - spec.t_start) / sim.output_dt).round();
+            if !(sim.output_dt > 0.0 && k <= MAX_OUTPUT_SAMPLES) {
+                return Err(Error::Usage(format!(
+                    "simulation.output_dt = {:e} s over {} s gives too many output samples \
+                     (at most {MAX_OUTPUT_SAMPLES:e}): raise output_dt or shorten t_end",
+                    sim.output_dt,
+                    spec.t_end - spec.t_start
+                )));
+            }
+            let k = k.max(1.0) as usize;
             (0..=k)
                 .map(|i| spec.t_start + (spec.t_end - spec.t_start) * i as f64 / k as f64)
                 .collect()
@@ -420,6 +440,9 @@ pub fn simulate(
 }
 
 /// Replaces the solver's `#i` state index by the state's name.
+/// The most output samples a run records (8 bytes each per channel).
+const MAX_OUTPUT_SAMPLES: f64 = 5e7;
+
 /// Events located at the very start of their step (within this fraction of the time;
 /// a crossing function of order one resolves about sqrt(eps) in time) this many times in
 /// a row mean a zero crossing that fires again at once (Zeno chattering): stop with an

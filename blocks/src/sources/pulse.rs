@@ -65,7 +65,8 @@ pub fn build(p: &Params) -> ParamResult<Built> {
 
     // Quantised width bounds that stay inside [w_min, w_max].
     let (qmin, qmax) = if dt > 0.0 {
-        let lo = (w_min / dt - 1e-9).ceil();
+        // At least one sample per pulse (a zero-sample pulse would never end the record).
+        let lo = (w_min / dt - 1e-9).ceil().max(1.0);
         let hi = (w_max / dt + 1e-9).floor();
         if lo > hi {
             return Err(ParamError::new(
@@ -164,6 +165,14 @@ mod tests {
         let mx = a.iter().cloned().fold(f64::MIN, f64::max);
         let mn = a.iter().cloned().fold(f64::MAX, f64::min);
         assert!(mx - mn > 3.0);
+    }
+
+    #[test]
+    fn a_sample_period_longer_than_every_width_is_refused() {
+        let err = testkit::build(&kind(), &[("sample_period", ParamValue::Number(1.0))])
+            .err()
+            .unwrap();
+        assert!(err.contains("no multiple of 1 s lies in"), "{err}");
     }
 
     #[test]
