@@ -1,6 +1,8 @@
 //! One open model: the diagram, its file, a dirty flag and undo/redo of whole-diagram
-//! snapshots. Every change goes through [`Document::edit`] so it can be undone.
+//! snapshots. Every change goes through [`Document::edit`] so it can be undone;
+//! [`Focus`] edits an inline subsystem of it through the same history.
 
+use crate::edit;
 use servoscope_engine::diagram::Diagram;
 use servoscope_engine::load::{load_diagram, save_diagram};
 use std::path::{Path, PathBuf};
@@ -21,6 +23,8 @@ pub struct Document {
     merge_tag: Option<String>,
     /// Bumped on every change; views rebuild from the diagram when it moves.
     pub revision: u64,
+    /// Bumped on every change but a layout move: what the engine sees changed.
+    pub model_revision: u64,
 }
 
 impl Document {
@@ -71,6 +75,15 @@ impl Document {
         self.apply(f)
     }
 
+    /// A layout-only change (a block drag), merged like [`Document::edit_merged`] with
+    /// tag "move"; it leaves [`Document::model_revision`] alone, so nothing recompiles.
+    pub fn edit_layout<R>(&mut self, f: impl FnOnce(&mut Diagram) -> R) -> R {
+        let model = self.model_revision;
+        let r = self.edit_merged("move", f);
+        self.model_revision = model;
+        r
+    }
+
     /// Ends a merged edit (the next one with the same tag is a new undo step).
     pub fn end_merge(&mut self) {
         self.merge_tag = None;
@@ -93,6 +106,7 @@ impl Document {
         let r = f(&mut self.diagram);
         self.dirty = true;
         self.revision += 1;
+        self.model_revision += 1;
         r
     }
 
@@ -125,6 +139,7 @@ impl Document {
         self.merge_tag = None;
         self.dirty = true;
         self.revision += 1;
+        self.model_revision += 1;
     }
 
     /// Saves atomically to `path` (layout included) and makes it the document's file.
@@ -142,6 +157,51 @@ impl Document {
             None => Err("no file yet: use Save as".into()),
         }
     }
+}
+
+/// A document seen inside one of its inline subsystems (`path`: block names from the
+/// root inwards): reads and edits go to that diagram, the undo history stays the
+/// document's. A path that no longer resolves shows the root.
+pub struct Focus<'a> {
+    pub doc: &'a mut Document,
+    pub path: &'a [String],
+}
+
+impl<'a> Focus<'a> {
+    pub fn new(doc: &'a mut Document, path: &'a [String]) -> Self {
+        Focus { doc, path }
+    }
+
+    /// True at the model itself.
+    pub fn is_root(&self) -> bool {
+        self.path.is_empty()
+    }
+
+    pub fn diagram(&self) -> &Diagram {
+        edit::inner(&self.doc.diagram, self.path).unwrap_or(&self.doc.diagram)
+    }
+
+    pub fn edit<R>(&mut self, f: impl FnOnce(&mut Diagram) -> R) -> R {
+        let path = self.path;
+        self.doc.edit(|d| f(at(d, path)))
+    }
+
+    pub fn edit_merged<R>(&mut self, tag: &str, f: impl FnOnce(&mut Diagram) -> R) -> R {
+        let path = self.path;
+        self.doc.edit_merged(tag, |d| f(at(d, path)))
+    }
+
+    pub fn edit_layout<R>(&mut self, f: impl FnOnce(&mut Diagram) -> R) -> R {
+        let path = self.path;
+        self.doc.edit_layout(|d| f(at(d, path)))
+    }
+}
+
+fn at<'d>(d: &'d mut Diagram, path: &[String]) -> &'d mut Diagram {
+    if edit::inner(d, path).is_none() {
+        return d;
+    }
+    edit::inner_mut(d, path).expect("the path resolves")
 }
 
 #[cfg(test)]
@@ -197,5 +257,31 @@ mod tests {
         std::fs::write(&path, "Model(blocks: {").unwrap();
         let e = Document::open(&path).unwrap_err();
         assert!(!e.contains('\n') && e.contains("m.ron"), "{e}");
+    }
+    #[test]
+    fn focus_edits_an_inline_subsystem_with_one_history() {
+        let mut inner = Diagram::default();
+        add_block(&mut inner, "gain", (0.0, 0.0));
+        let mut sub = servoscope_engine::BlockDef::new("subsystem");
+        sub.inline = Some(Box::new(inner));
+        let mut doc = Document::default();
+        doc.diagram.blocks.insert("valve".into(), sub);
+        let path = vec!["valve".to_string()];
+        let mut f = Focus::new(&mut doc, &path);
+        assert!(f.diagram().blocks.contains_key("gain1"));
+        f.edit(|d| add_block(d, "sum", (5.0, 5.0)));
+        f.edit_layout(|d| move_block(d, "sum1", (7.0, 7.0)));
+        let inline = |doc: &Document| doc.diagram.blocks["valve"].inline.clone().unwrap();
+        assert_eq!(inline(&doc).layout["sum1"], (7.0, 7.0));
+        assert_eq!(doc.diagram.blocks.len(), 1, "the root is unchanged");
+        let model = doc.model_revision;
+        doc.edit_layout(|d| move_block(d, "valve", (1.0, 1.0)));
+        assert_eq!(doc.model_revision, model, "a move does not recompile");
+        doc.undo();
+        doc.undo();
+        assert!(
+            !inline(&doc).blocks.contains_key("sum1"),
+            "undo reaches inside"
+        );
     }
 }

@@ -1,5 +1,6 @@
-//! Plain edits of a [`Diagram`]: add, connect, disconnect, delete, move, copy and paste.
-//! No egui here: every function is unit-testable on its own.
+//! Plain edits of a [`Diagram`]: add, connect, disconnect, delete, move, rename, copy and
+//! paste, and the way into inline subsystems. No egui here: every function is
+//! unit-testable on its own.
 
 use indexmap::IndexMap;
 use servoscope_engine::diagram::{BlockDef, Diagram, Outport, ParamValue, Wire};
@@ -146,6 +147,83 @@ pub fn set_block_param(d: &mut Diagram, block: &str, param: &str, value: Option<
     }
 }
 
+/// Why block `old` cannot be renamed `new` (`None`: it can). The engine's rule: not
+/// empty, no `.` or `/`, and no other block or inport of that name.
+pub fn rename_error(d: &Diagram, old: &str, new: &str) -> Option<String> {
+    if !d.blocks.contains_key(old) {
+        return Some(format!("there is no block '{old}'"));
+    }
+    if new.is_empty() {
+        return Some("a block name cannot be empty".into());
+    }
+    if new.contains(['.', '/']) || new.trim() != new {
+        return Some(format!(
+            "'{new}': a block name has no '.', '/' or surrounding spaces"
+        ));
+    }
+    if new != old && d.blocks.contains_key(new) {
+        return Some(format!("a block named '{new}' already exists"));
+    }
+    if d.inports.iter().any(|p| p.name == new) {
+        return Some(format!("'{new}' is the name of an inport"));
+    }
+    None
+}
+
+/// Renames block `old` to `new` in place (same position in the block list), with its
+/// layout and every wire and outport that reads or feeds it.
+pub fn rename_block(d: &mut Diagram, old: &str, new: &str) -> Result<(), String> {
+    if let Some(e) = rename_error(d, old, new) {
+        return Err(e);
+    }
+    if old == new {
+        return Ok(());
+    }
+    rename_key(&mut d.blocks, old, new);
+    rename_key(&mut d.layout, old, new);
+    let end = |e: &mut String| {
+        if let (b, Some(p)) = Diagram::split_port(e) {
+            if b == old {
+                *e = format!("{new}.{p}");
+            }
+        }
+    };
+    for w in &mut d.wires {
+        end(&mut w.from);
+        w.to.iter_mut().for_each(end);
+    }
+    d.outports.iter_mut().for_each(|o| end(&mut o.from));
+    Ok(())
+}
+
+fn rename_key<V>(map: &mut IndexMap<String, V>, old: &str, new: &str) {
+    if let Some((i, _, v)) = map.shift_remove_full(old) {
+        map.shift_insert(i, new.to_string(), v);
+    }
+}
+
+/// The inline subsystem at `path` (block names from `d` inwards), if every step is one.
+pub fn inner<'a>(d: &'a Diagram, path: &[String]) -> Option<&'a Diagram> {
+    path.iter()
+        .try_fold(d, |d, n| d.blocks.get(n)?.inline.as_deref())
+}
+
+/// [`inner`], for editing.
+pub fn inner_mut<'a>(mut d: &'a mut Diagram, path: &[String]) -> Option<&'a mut Diagram> {
+    for n in path {
+        d = d.blocks.get_mut(n)?.inline.as_deref_mut()?;
+    }
+    Some(d)
+}
+
+/// How many leading steps of `path` lead into inline subsystems of `d`.
+pub fn valid_depth(d: &Diagram, path: &[String]) -> usize {
+    (0..=path.len())
+        .rev()
+        .find(|&k| inner(d, &path[..k]).is_some())
+        .unwrap_or(0)
+}
+
 /// Blocks and the wires among them, as copied.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Clip {
@@ -264,5 +342,70 @@ mod tests {
         assert_eq!(source_of(&d, "gain4.u").as_deref(), Some("gain3.y"));
         move_block(&mut d, "gain3", (5.0, 5.0));
         assert_eq!(d.layout["gain3"], (5.0, 5.0));
+    }
+    #[test]
+    fn rename_updates_wires_outports_and_layout_in_place() {
+        let mut d = two_gains();
+        add_block(&mut d, "gain", (0.0, 50.0));
+        connect(&mut d, "gain1.y", &Target::Outport("y".into()));
+        connect(&mut d, "u", &Target::Input("gain1.u".into()));
+        rename_block(&mut d, "gain1", "pilot").unwrap();
+        assert_eq!(
+            d.blocks.keys().collect::<Vec<_>>(),
+            ["pilot", "gain2", "gain3"]
+        );
+        assert_eq!(d.layout.keys().next().map(String::as_str), Some("pilot"));
+        assert_eq!(source_of(&d, "gain2.u").as_deref(), Some("pilot.y"));
+        assert_eq!(source_of(&d, "pilot.u").as_deref(), Some("u"));
+        assert_eq!(d.outports[0].from, "pilot.y");
+        assert!(
+            rename_block(&mut d, "pilot", "pilot").is_ok(),
+            "same name: no-op"
+        );
+    }
+
+    #[test]
+    fn rename_refuses_duplicates_empty_and_bad_names() {
+        let mut d = two_gains();
+        d.inports.push(servoscope_engine::diagram::Inport {
+            name: "u".into(),
+            quantity: servoscope_engine::Quantity::Signal,
+            default: 0.0,
+        });
+        let before = d.clone();
+        for (new, why) in [
+            ("gain2", "already exists"),
+            ("", "empty"),
+            ("a.b", "'.'"),
+            ("a/b", "'/'"),
+            (" g", "spaces"),
+            ("u", "inport"),
+        ] {
+            let e = rename_block(&mut d, "gain1", new).unwrap_err();
+            assert!(e.contains(why), "{new:?}: {e}");
+        }
+        assert!(rename_block(&mut d, "nope", "x").is_err());
+        assert_eq!(d, before, "refused renames change nothing");
+    }
+
+    #[test]
+    fn paths_lead_into_inline_subsystems() {
+        let mut inner_d = two_gains();
+        let mut sub = BlockDef::new("subsystem");
+        sub.inline = Some(Box::new(two_gains()));
+        inner_d.blocks.insert("deep".into(), sub);
+        let mut d = Diagram::default();
+        let mut top = BlockDef::new("subsystem");
+        top.inline = Some(Box::new(inner_d));
+        d.blocks.insert("valve".into(), top);
+        let path = ["valve".to_string(), "deep".to_string()];
+        assert_eq!(inner(&d, &path).unwrap().blocks.len(), 2);
+        add_block(inner_mut(&mut d, &path).unwrap(), "sum", (1.0, 2.0));
+        assert!(inner(&d, &path).unwrap().blocks.contains_key("sum1"));
+        assert_eq!(valid_depth(&d, &path), 2);
+        let bad = ["valve".to_string(), "gain1".to_string()];
+        assert!(inner(&d, &bad).is_none(), "gain1 is no subsystem");
+        assert_eq!(valid_depth(&d, &bad), 1);
+        assert_eq!(valid_depth(&d, &[]), 0);
     }
 }
