@@ -2,12 +2,12 @@
 //! and the file services. [`App::ui`] draws one frame; it works in a real window and
 //! in the kittest harness alike.
 
-use crate::canvas::{Action, Canvas};
+use crate::canvas::{self, Action, Canvas};
 use crate::diagnose::{self, DiagnosePanel, Diagnoser};
-use crate::document::Document;
+use crate::document::{Document, Focus};
 use crate::edit::{self, Clip};
 use crate::files::{self, Autosave, Recent, Recovery};
-use crate::inspector::Inspector;
+use crate::inspector::{self, Inspector};
 use crate::measure::{MeasureDialog, Measurement};
 use crate::palette::Palette;
 use crate::ports::{self, Interfaces};
@@ -15,6 +15,7 @@ use crate::runner::{Poll, RunRequest, Runner};
 use crate::scopes::{Run, Scopes};
 use crate::tuning::{self, Debounce};
 use egui::{Key, Modifiers, Ui};
+use servoscope_engine::diagram::Diagram;
 use servoscope_engine::Registry;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -24,10 +25,16 @@ use std::time::{Duration, Instant};
 pub struct Tab {
     pub doc: Document,
     pub id: u64,
+    /// The inline subsystem shown and edited: block names from the root inwards
+    /// (empty: the model itself).
+    pub view: Vec<String>,
+    /// For a subsystem file: the tab and block it was opened from (Back returns there).
+    pub parent: Option<(u64, String)>,
+    /// Ports of the blocks of the shown diagram.
     pub interfaces: Interfaces,
-    /// The compile result of the current revision.
+    /// The compile result of the whole model at its current revision.
     pub check: Result<(), String>,
-    checked: Option<u64>,
+    checked: Option<(u64, Vec<String>)>,
     autosaved: u64,
 }
 
@@ -36,6 +43,8 @@ impl Tab {
         Tab {
             doc,
             id,
+            view: Vec::new(),
+            parent: None,
             interfaces: Interfaces::default(),
             check: Ok(()),
             checked: None,
@@ -43,14 +52,28 @@ impl Tab {
         }
     }
 
-    /// Rebuilds interfaces and the compile check when the diagram changed.
+    /// The diagram shown: the model or the inline subsystem at `view`.
+    pub fn shown(&self) -> &Diagram {
+        edit::inner(&self.doc.diagram, &self.view).unwrap_or(&self.doc.diagram)
+    }
+
+    /// The document as seen at `view`, for editing.
+    pub fn focus(&mut self) -> Focus<'_> {
+        Focus::new(&mut self.doc, &self.view)
+    }
+
+    /// Rebuilds interfaces and the compile check when the model or the view changed (a
+    /// view whose subsystem is gone, e.g. after undo, falls back to what is left).
     fn refresh(&mut self, registry: &Registry) {
-        if self.checked == Some(self.doc.revision) {
+        let depth = edit::valid_depth(&self.doc.diagram, &self.view);
+        self.view.truncate(depth);
+        let rev = self.doc.model_revision;
+        if matches!(&self.checked, Some((r, v)) if *r == rev && *v == self.view) {
             return;
         }
-        self.checked = Some(self.doc.revision);
+        self.checked = Some((rev, self.view.clone()));
         let path = self.doc.path.as_deref();
-        self.interfaces = Interfaces::of(registry, &self.doc.diagram, path.and_then(Path::parent));
+        self.interfaces = Interfaces::of(registry, self.shown(), path.and_then(Path::parent));
         let source = ports::source(path, !self.doc.dirty);
         self.check = ports::check(registry, &self.doc.diagram, &source);
     }
@@ -205,9 +228,13 @@ impl App {
         }
         match tab.doc.save() {
             Ok(()) => {
-                tab.checked = None;
                 let _ = std::fs::remove_file(files::recovery_path(&self.config, tab.id));
                 let p = tab.doc.path.clone().unwrap_or_default();
+                // Other models may use this file as a subsystem: check them all again.
+                for t in &mut self.tabs {
+                    t.checked = None;
+                }
+                self.canvas.invalidate();
                 self.recent.push(&self.config, &p);
                 self.info(format!("saved {}", p.display()));
             }
@@ -275,8 +302,15 @@ impl App {
         }
     }
 
+    /// The active document as seen at its tab's view, for editing.
+    fn focus_mut(&mut self) -> Option<Focus<'_>> {
+        self.tabs.get_mut(self.active).map(Tab::focus)
+    }
+
     fn apply_action(&mut self, action: Action) {
-        let Some(doc) = self.doc_mut() else { return };
+        let Some(mut doc) = self.focus_mut() else {
+            return;
+        };
         match action {
             Action::Connect { from, to } => doc.edit(|d| edit::connect(d, &from, &to)),
             Action::Disconnect { from, to } => doc.edit(|d| edit::disconnect(d, &from, &to)),
@@ -287,17 +321,62 @@ impl App {
             }
             Action::Delete(names) => doc.edit(|d| edit::delete_blocks(d, &names)),
             Action::Copy(names) => self.copy(&names),
+            Action::Open(name) => self.open_subsystem(&name),
+            Action::Rename(name) => self.start_rename(name),
             Action::Refused(why) => self.error(why),
         }
     }
 
+    /// Shows `name` in the inspector with the cursor in its name field.
+    pub fn start_rename(&mut self, name: String) {
+        self.page = Page::Inspector;
+        self.inspected = Some(name);
+        self.inspector.focus_rename = true;
+    }
+
+    /// Renames a block of the shown diagram as one undo step; a refused name is an
+    /// error in the status bar. Selection, probes and subsystem tabs follow the name.
+    pub fn rename_block(&mut self, old: &str, new: &str) {
+        let Some(tab) = self.tabs.get_mut(self.active) else {
+            return;
+        };
+        if let Some(e) = edit::rename_error(tab.shown(), old, new) {
+            self.error(format!("cannot rename {old}: {e}"));
+            return;
+        }
+        if old == new {
+            return;
+        }
+        let _ = tab.focus().edit(|d| edit::rename_block(d, old, new));
+        let prefix: String = tab.view.iter().map(|v| format!("{v}/")).collect();
+        let (id, old_probe) = (tab.id, format!("{prefix}{old}."));
+        for p in &mut self.scopes.probes {
+            if let Some(port) = p.strip_prefix(old_probe.as_str()) {
+                *p = format!("{prefix}{new}.{port}");
+            }
+        }
+        for t in &mut self.tabs {
+            if let Some((pid, block)) = &mut t.parent {
+                if *pid == id && block == old {
+                    *block = new.to_string();
+                }
+            }
+        }
+        for n in self.selected.iter_mut().chain(self.inspected.as_mut()) {
+            if n == old {
+                *n = new.to_string();
+            }
+        }
+        self.info(format!("renamed {old} to {new}"));
+    }
+
     /// Adds a block of `kind` next to the others.
     pub fn add_block(&mut self, kind: &str) {
-        let Some(doc) = self.doc_mut() else {
+        let Some(tab) = self.tab() else {
             self.error("open or create a model first");
             return;
         };
-        let n = doc.diagram.blocks.len() as f32;
+        let n = tab.shown().blocks.len() as f32;
         let pos = (40.0 + 30.0 * (n % 8.0), 340.0 + 20.0 * (n % 5.0));
         self.apply_action(Action::Add {
             kind: kind.to_string(),
@@ -306,8 +385,8 @@ impl App {
     }
 
     fn copy(&mut self, names: &[String]) {
-        if let Some(doc) = self.doc() {
-            self.clip = edit::copy_blocks(&doc.diagram, names);
+        if let Some(tab) = self.tab() {
+            self.clip = edit::copy_blocks(tab.shown(), names);
             self.pastes = 0;
             let n = self.clip.blocks.len();
             self.info(format!("copied {n} block(s)"));
@@ -321,7 +400,7 @@ impl App {
         self.pastes += 1;
         let off = 30.0 * self.pastes as f32;
         let clip = self.clip.clone();
-        if let Some(doc) = self.doc_mut() {
+        if let Some(mut doc) = self.focus_mut() {
             let names = doc.edit(|d| edit::paste(d, &clip, (off, off)));
             self.info(format!("pasted {}", names.join(", ")));
         }
@@ -367,6 +446,7 @@ impl App {
         let save = k(cmd, Key::S);
         let delete = k(Modifiers::NONE, Key::Delete) | k(Modifiers::NONE, Key::Backspace);
         let run = k(Modifiers::NONE, Key::F5);
+        let rename = k(Modifiers::NONE, Key::F2);
         if redo {
             self.redo();
         } else if undo {
@@ -387,6 +467,15 @@ impl App {
         }
         if run {
             self.start_run(ctx);
+        }
+        if rename {
+            let one = match self.selected.as_slice() {
+                [one] => Some(one.clone()),
+                _ => self.inspected.clone(),
+            };
+            if let Some(name) = one {
+                self.start_rename(name);
+            }
         }
     }
 
@@ -452,13 +541,21 @@ impl App {
     }
 
     fn central(&mut self, ui: &mut Ui) {
-        let Some(tab) = self.tabs.get_mut(self.active) else {
+        if self.tabs.get(self.active).is_none() {
             crate::dialogs::welcome(self, ui);
+            return;
+        }
+        crate::navigate::breadcrumb(self, ui);
+        let Some(tab) = self.tabs.get_mut(self.active) else {
             return;
         };
         tab.refresh(&self.registry);
-        let key = (tab.id, tab.doc.revision);
-        if self.canvas.sync(key, &tab.doc.diagram, &tab.interfaces) {
+        let mut key = canvas::Key {
+            tab: tab.id,
+            view: tab.view.clone(),
+            revision: tab.doc.revision,
+        };
+        if self.canvas.sync(&key, tab.shown(), &tab.interfaces) {
             self.settle = 3;
         }
         if self.settle > 0 {
@@ -469,16 +566,17 @@ impl App {
             .check
             .as_ref()
             .err()
-            .and_then(|e| ports::offending_block(e, &tab.doc.diagram));
+            .and_then(|e| ports::offending_block(e, tab.shown(), &tab.view));
         let out = self.canvas.ui(ui, &self.registry, highlight.as_deref());
         if !out.moved.is_empty() {
-            tab.doc.edit_merged("move", |d| {
+            tab.focus().edit_layout(|d| {
                 for (k, p) in &out.moved {
                     edit::move_block(d, k, *p);
                 }
             });
             // The graph already shows the new positions: no rebuild needed.
-            self.canvas.mark_synced((tab.id, tab.doc.revision));
+            key.revision = tab.doc.revision;
+            self.canvas.mark_synced(key);
         }
         if ui.input(|i| i.pointer.any_released()) {
             tab.doc.end_merge();
@@ -540,14 +638,19 @@ impl App {
                     return;
                 };
                 let err = tab.check.as_ref().err().cloned();
-                self.inspector.ui(
+                let request = self.inspector.ui(
                     ui,
-                    &mut tab.doc,
+                    &mut Focus::new(&mut tab.doc, &tab.view),
                     &self.registry,
                     &tab.interfaces,
                     &mut self.inspected,
                     err.as_deref(),
                 );
+                match request {
+                    Some(inspector::Request::Rename { from, to }) => self.rename_block(&from, &to),
+                    Some(inspector::Request::Open(name)) => self.open_subsystem(&name),
+                    None => {}
+                }
             }
         }
     }

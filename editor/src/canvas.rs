@@ -1,12 +1,14 @@
 //! The diagram as an egui-snarl graph: blocks (and root ports) are nodes with typed
 //! pins, wires are snarl wires. The graph is rebuilt from the diagram when it changes;
 //! what the user does on it comes back as [`Action`]s for the document to apply.
+//! Each shown diagram (a tab's model or one of its inline subsystems) has its own
+//! pan, zoom and selection.
 
 use crate::edit::Target;
 use crate::palette::{grouped, PaletteDrag};
 use crate::ports::{Interfaces, PortView};
 use egui::emath::TSTransform;
-use egui::{Color32, Id, Pos2, Stroke, Ui};
+use egui::{Color32, Id, PointerButton, Pos2, Rect, Stroke, Ui};
 use egui_snarl::ui::{PinInfo, SnarlStyle, SnarlViewer, SnarlWidget};
 use egui_snarl::{InPin, InPinId, NodeId, OutPin, OutPinId, Snarl};
 use servoscope_engine::diagram::Diagram;
@@ -39,9 +41,12 @@ impl NodeRef {
 #[derive(Clone, Debug)]
 pub struct NodeView {
     pub node: NodeRef,
+    /// The kind as the header shows it (for a subsystem: where its model is).
     pub kind: String,
     pub inputs: Vec<PortView>,
     pub outputs: Vec<PortView>,
+    /// A subsystem with a model to open.
+    pub opens: bool,
 }
 
 impl NodeView {
@@ -78,8 +83,32 @@ pub enum Action {
     },
     Delete(Vec<String>),
     Copy(Vec<String>),
+    /// Open a subsystem block (double-click, "Open").
+    Open(String),
+    /// Start renaming a block ("Rename…").
+    Rename(String),
     /// A refused edit, with the reason.
     Refused(String),
+}
+
+/// What a graph shows: a tab's diagram (`view`: the inline subsystem path) at a revision.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Key {
+    pub tab: u64,
+    pub view: Vec<String>,
+    pub revision: u64,
+}
+
+impl Key {
+    /// The snarl widget id of this diagram (its pan, zoom and selection).
+    pub fn widget_id(&self) -> Id {
+        Id::new(CANVAS_ID).with(self.tab).with(&self.view)
+    }
+
+    /// The layer its nodes are drawn in (zoomed and panned).
+    pub fn layer(&self) -> egui::LayerId {
+        egui::LayerId::new(egui::Order::Background, self.widget_id())
+    }
 }
 
 /// Colour of a quantity's pins and wires.
@@ -143,7 +172,7 @@ pub fn check_connection(
 pub struct Canvas {
     snarl: Snarl<NodeView>,
     ids: HashMap<NodeRef, NodeId>,
-    built: Option<(u64, u64)>,
+    built: Option<Key>,
     positions: HashMap<NodeId, Pos2>,
     to_global: TSTransform,
 }
@@ -171,12 +200,12 @@ pub struct Output {
 }
 
 impl Canvas {
-    /// Rebuilds the graph if the document `(id, revision)` changed; true if it did.
-    pub fn sync(&mut self, key: (u64, u64), d: &Diagram, ifs: &Interfaces) -> bool {
-        if self.built == Some(key) {
+    /// Rebuilds the graph if what it shows (`key`) changed; true if it did.
+    pub fn sync(&mut self, key: &Key, d: &Diagram, ifs: &Interfaces) -> bool {
+        if self.built.as_ref() == Some(key) {
             return false;
         }
-        self.built = Some(key);
+        self.built = Some(key.clone());
         self.snarl = Snarl::new();
         self.ids.clear();
         self.positions.clear();
@@ -207,16 +236,23 @@ impl Canvas {
                     name: ip.name.clone(),
                     quantity: Some(ip.quantity),
                 }],
+                opens: false,
             };
             add(self, view, (min_x - 150.0, 40.0 + 80.0 * k as f32));
         }
         for (i, (name, b)) in d.blocks.iter().enumerate() {
             let ports = ifs.blocks.get(name).cloned().unwrap_or_default();
+            let kind = match (b.kind.as_str(), &b.inline, &b.file) {
+                ("subsystem", Some(_), _) => "subsystem (inline)".to_string(),
+                ("subsystem", None, Some(f)) => format!("subsystem ({f})"),
+                _ => b.kind.clone(),
+            };
             let view = NodeView {
                 node: NodeRef::Block(name.clone()),
-                kind: b.kind.clone(),
+                kind,
                 inputs: ports.inputs,
                 outputs: ports.outputs,
+                opens: b.kind == "subsystem" && (b.inline.is_some() || b.file.is_some()),
             };
             add(self, view, (160.0 * (i % 6) as f32, 140.0 * (i / 6) as f32));
         }
@@ -230,6 +266,7 @@ impl Canvas {
                     quantity,
                 }],
                 outputs: Vec::new(),
+                opens: false,
             };
             add(self, view, (max_x + 180.0, 40.0 + 70.0 * k as f32));
         }
@@ -269,8 +306,8 @@ impl Canvas {
         true
     }
 
-    /// Records that the graph already shows revision `key` (after a drag on it).
-    pub fn mark_synced(&mut self, key: (u64, u64)) {
+    /// Records that the graph already shows `key` (after a drag on it).
+    pub fn mark_synced(&mut self, key: Key) {
         self.built = Some(key);
     }
 
@@ -281,18 +318,27 @@ impl Canvas {
 
     /// Shows the graph; `highlight` is the block a compile error names.
     pub fn ui(&mut self, ui: &mut Ui, registry: &Registry, highlight: Option<&str>) -> Output {
+        let double_click = ui.input(|i| i.pointer.button_double_clicked(PointerButton::Primary))
+            && ui.rect_contains_pointer(ui.max_rect());
         let mut viewer = Viewer {
             registry,
             highlight,
             actions: Vec::new(),
             to_global: self.to_global,
+            double_click,
+            open: None,
         };
+        let id = self
+            .built
+            .as_ref()
+            .map(Key::widget_id)
+            .unwrap_or(Id::new(CANVAS_ID));
         let style = SnarlStyle {
             collapsible: Some(false),
             pin_placement: Some(egui_snarl::ui::PinPlacement::Edge),
             ..SnarlStyle::new()
         };
-        let widget = SnarlWidget::new().id(Id::new(CANVAS_ID)).style(style);
+        let widget = SnarlWidget::new().id(id).style(style);
         ui.style_mut().wrap_mode = Some(egui::TextWrapMode::Extend);
         let response = widget.show(&mut self.snarl, &mut viewer, ui);
         self.to_global = viewer.to_global;
@@ -300,6 +346,7 @@ impl Canvas {
             actions: viewer.actions,
             ..Default::default()
         };
+        out.actions.extend(viewer.open.map(Action::Open));
         if let Some(drag) = response.dnd_release_payload::<PaletteDrag>() {
             if let Some(p) = ui.ctx().pointer_interact_pos() {
                 let g = self.to_global.inverse() * p;
@@ -319,7 +366,7 @@ impl Canvas {
             .nodes_pos_ids()
             .map(|(id, p, _)| (id, p))
             .collect();
-        out.selected = egui_snarl::ui::get_selected_nodes(Id::new(CANVAS_ID), ui.ctx())
+        out.selected = egui_snarl::ui::get_selected_nodes(id, ui.ctx())
             .into_iter()
             .filter_map(|id| match &self.snarl.get_node(id)?.node {
                 NodeRef::Block(n) => Some(n.clone()),
@@ -335,6 +382,10 @@ struct Viewer<'a> {
     highlight: Option<&'a str>,
     actions: Vec<Action>,
     to_global: TSTransform,
+    /// The primary button was double-clicked this frame.
+    double_click: bool,
+    /// The subsystem under that double-click (the topmost node wins).
+    open: Option<String>,
 }
 
 impl Viewer<'_> {
@@ -405,7 +456,9 @@ impl SnarlViewer<NodeView> for Viewer<'_> {
         let v = &snarl[pin.id.node];
         let p = &v.inputs[pin.id.input];
         if !matches!(v.node, NodeRef::Outport(_)) {
-            ui.label(&p.name).on_hover_text(describe(p));
+            ui.label(&p.name).on_hover_ui(|ui| {
+                ui.label(describe(p));
+            });
         }
         pin_info(p)
     }
@@ -419,7 +472,9 @@ impl SnarlViewer<NodeView> for Viewer<'_> {
         let v = &snarl[pin.id.node];
         let p = &v.outputs[pin.id.output];
         if !matches!(v.node, NodeRef::Inport(_)) {
-            ui.label(&p.name).on_hover_text(describe(p));
+            ui.label(&p.name).on_hover_ui(|ui| {
+                ui.label(describe(p));
+            });
         }
         pin_info(p)
     }
@@ -489,6 +544,14 @@ impl SnarlViewer<NodeView> for Viewer<'_> {
         let NodeRef::Block(name) = snarl[node].node.clone() else {
             return;
         };
+        if snarl[node].opens && ui.button("Open").clicked() {
+            self.actions.push(Action::Open(name.clone()));
+            ui.close();
+        }
+        if ui.button("Rename…").on_hover_text("F2").clicked() {
+            self.actions.push(Action::Rename(name.clone()));
+            ui.close();
+        }
         if ui.button("Copy").clicked() {
             self.actions.push(Action::Copy(vec![name.clone()]));
             ui.close();
@@ -501,6 +564,29 @@ impl SnarlViewer<NodeView> for Viewer<'_> {
 
     fn current_transform(&mut self, to_global: &mut TSTransform, _snarl: &mut Snarl<NodeView>) {
         self.to_global = *to_global;
+    }
+
+    fn final_node_rect(
+        &mut self,
+        node: NodeId,
+        rect: Rect,
+        ui: &mut Ui,
+        snarl: &mut Snarl<NodeView>,
+    ) {
+        let v = &snarl[node];
+        // The node's layer is zoomed and panned: compare in screen coordinates.
+        let to_global = ui.ctx().layer_transform_to_global(ui.layer_id());
+        let screen = to_global.unwrap_or_default() * rect;
+        let hit = ui
+            .ctx()
+            .pointer_interact_pos()
+            .is_some_and(|p| screen.contains(p));
+        if self.double_click && hit {
+            self.open = match (&v.node, v.opens) {
+                (NodeRef::Block(n), true) => Some(n.clone()),
+                _ => None,
+            };
+        }
     }
 }
 
@@ -533,7 +619,7 @@ mod tests {
         connect(&mut d, "pressure_source1.p", &Target::Outport("p".into()));
         let ifs = Interfaces::of(&reg, &d, None);
         let mut c = Canvas::default();
-        c.sync((1, 0), &d, &ifs);
+        c.sync(&Key::default(), &d, &ifs);
         assert_eq!(c.snarl.nodes().count(), 3, "two blocks and one outport");
         assert_eq!(c.snarl.wires().count(), 1);
         let id = c.ids[&NodeRef::Block("pressure_source1".into())];

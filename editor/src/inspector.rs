@@ -1,8 +1,9 @@
-//! The inspector: parameters of the selected block (the kind's defaults from the
-//! registry, the values from the diagram), its input sources, and the model-level
-//! parameters with units and bounds ("uncertain"), plus the simulation settings.
+//! The inspector: the selected block's name (rename), parameters (the kind's defaults
+//! from the registry, the values from the diagram) and input sources, and the
+//! model-level parameters with units and bounds ("uncertain"), plus the simulation
+//! settings. It edits the diagram shown (the model or an inline subsystem).
 
-use crate::document::Document;
+use crate::document::Focus;
 use crate::edit::{self, Target};
 use crate::ports::Interfaces;
 use egui::Ui;
@@ -15,6 +16,17 @@ use servoscope_engine::Registry;
 pub struct Inspector {
     editing: Option<(String, String)>,
     new_param: String,
+    /// The block being renamed and the name typed so far.
+    rename: Option<(String, String)>,
+    /// Put the cursor into the name field on the next frame (F2, "Rename…").
+    pub focus_rename: bool,
+}
+
+/// What the inspector asks the editor to do (the editor checks and applies it).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Request {
+    Rename { from: String, to: String },
+    Open(String),
 }
 
 /// A parameter value as the user types it.
@@ -79,23 +91,24 @@ impl Inspector {
     pub fn ui(
         &mut self,
         ui: &mut Ui,
-        doc: &mut Document,
+        doc: &mut Focus,
         registry: &Registry,
         ifs: &Interfaces,
         inspected: &mut Option<String>,
         compile_error: Option<&str>,
-    ) {
+    ) -> Option<Request> {
+        let mut request = None;
         egui::ScrollArea::vertical().show(ui, |ui| {
             let label = ui.label("block");
             let shown = inspected
                 .as_ref()
-                .filter(|n| doc.diagram.blocks.contains_key(*n))
+                .filter(|n| doc.diagram().blocks.contains_key(*n))
                 .cloned();
             let r = egui::ComboBox::from_id_salt("inspect")
                 .selected_text(shown.clone().unwrap_or_else(|| "(model)".into()))
                 .show_ui(ui, |ui| {
                     ui.selectable_value(inspected, None, "(model)");
-                    for (n, b) in &doc.diagram.blocks {
+                    for (n, b) in &doc.diagram().blocks {
                         ui.selectable_value(
                             inspected,
                             Some(n.clone()),
@@ -105,31 +118,101 @@ impl Inspector {
                 });
             r.response.labelled_by(label.id);
             if let Some(name) = shown.as_deref() {
-                self.block_ui(ui, doc, registry, ifs, name, compile_error);
+                let renamed = self.name_ui(ui, name);
+                let asked = self.block_ui(ui, doc, registry, ifs, name, compile_error);
+                request = asked.or(renamed);
                 ui.separator();
             }
             self.model_ui(ui, doc);
         });
+        request
+    }
+
+    /// The block's name as an editable field: Enter or "Rename" asks for the rename,
+    /// Escape forgets what was typed.
+    fn name_ui(&mut self, ui: &mut Ui, name: &str) -> Option<Request> {
+        if self.rename.as_ref().is_some_and(|(b, _)| b != name) {
+            self.rename = None;
+        }
+        let mut text = match &self.rename {
+            Some((_, t)) => t.clone(),
+            None => name.to_string(),
+        };
+        let mut request = None;
+        ui.horizontal(|ui| {
+            let label = ui.label("block name").id;
+            let id = ui.make_persistent_id("rename-field");
+            let out = egui::TextEdit::singleline(&mut text)
+                .id(id)
+                .desired_width(160.0)
+                .show(ui);
+            let r = out.response.response.clone().labelled_by(label);
+            if std::mem::take(&mut self.focus_rename) {
+                r.request_focus();
+                let mut state = out.state;
+                let all = egui::text::CCursorRange::two(
+                    egui::text::CCursor::new(0),
+                    egui::text::CCursor::new(text.chars().count()),
+                );
+                state.cursor.set_char_range(Some(all));
+                state.store(ui.ctx(), id);
+            }
+            let enter = r.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+            let escape = ui.input(|i| i.key_pressed(egui::Key::Escape));
+            let changed = text.trim() != name;
+            let button = ui.add_enabled(changed, egui::Button::new("Rename"));
+            if changed && (enter || button.clicked()) {
+                request = Some(Request::Rename {
+                    from: name.to_string(),
+                    to: text.trim().to_string(),
+                });
+                self.rename = None;
+            } else if escape && !r.has_focus() {
+                self.rename = None;
+            } else if r.changed() || (self.rename.is_some() && changed) {
+                self.rename = Some((name.to_string(), text.clone()));
+            } else {
+                self.rename = None;
+            }
+        });
+        request
     }
 
     fn block_ui(
         &mut self,
         ui: &mut Ui,
-        doc: &mut Document,
+        doc: &mut Focus,
         registry: &Registry,
         ifs: &Interfaces,
         name: &str,
         compile_error: Option<&str>,
-    ) {
-        let block = doc.diagram.blocks[name].clone();
-        ui.heading(name);
-        let kind = registry.get(&block.kind);
-        ui.label(format!(
-            "{} — {}",
-            block.kind,
-            kind.map(|k| k.summary)
-                .unwrap_or("not in the block library")
-        ));
+    ) -> Option<Request> {
+        let block = doc.diagram().blocks[name].clone();
+        let mut request = None;
+        if block.kind == "subsystem" {
+            let what = match (&block.inline, &block.file) {
+                (Some(d), _) => format!("subsystem — inline model of {} blocks", d.blocks.len()),
+                (None, Some(f)) => format!("subsystem — model file {f}"),
+                (None, None) => "subsystem — needs a file or an inline model".into(),
+            };
+            ui.label(what);
+            let can_open = block.inline.is_some() || block.file.is_some();
+            if ui
+                .add_enabled(can_open, egui::Button::new("Open subsystem"))
+                .on_hover_text("or double-click it on the canvas")
+                .clicked()
+            {
+                request = Some(Request::Open(name.to_string()));
+            }
+        } else {
+            let kind = registry.get(&block.kind);
+            ui.label(format!(
+                "{} — {}",
+                block.kind,
+                kind.map(|k| k.summary)
+                    .unwrap_or("not in the block library")
+            ));
+        }
         let ports = ifs.blocks.get(name).cloned().unwrap_or_default();
         if let Some(e) = &ports.error {
             ui.colored_label(egui::Color32::from_rgb(255, 90, 90), e);
@@ -166,7 +249,7 @@ impl Inspector {
                     }
                     match (
                         defaults.contains_key(p),
-                        unit_of(&doc.diagram, block.params.get(p)),
+                        unit_of(doc.diagram(), block.params.get(p)),
                     ) {
                         (false, _) => ui.small("not read by this kind"),
                         (true, Some(u)) => ui.small(u),
@@ -184,13 +267,13 @@ impl Inspector {
                         let end = format!("{name}.{}", port.name);
                         let q = port.quantity.map(|q| q.name()).unwrap_or("?");
                         let label = ui.label(format!("{} ({q})", port.name)).id;
-                        let current = edit::source_of(&doc.diagram, &end);
+                        let current = edit::source_of(doc.diagram(), &end);
                         let mut chosen = current.clone();
                         let r = egui::ComboBox::from_id_salt(("source", &end))
                             .selected_text(current.clone().unwrap_or_else(|| "(none)".into()))
                             .show_ui(ui, |ui| {
                                 ui.selectable_value(&mut chosen, None, "(none)");
-                                for s in sources(&doc.diagram, ifs, port.quantity) {
+                                for s in sources(doc.diagram(), ifs, port.quantity) {
                                     ui.selectable_value(&mut chosen, Some(s.clone()), s);
                                 }
                             });
@@ -205,11 +288,12 @@ impl Inspector {
                     }
                 });
         }
+        request
     }
 
-    fn model_ui(&mut self, ui: &mut Ui, doc: &mut Document) {
-        ui.heading("Model");
-        let params = doc.diagram.parameters.clone();
+    fn model_ui(&mut self, ui: &mut Ui, doc: &mut Focus) {
+        ui.heading(if doc.is_root() { "Model" } else { "Subsystem" });
+        let params = doc.diagram().parameters.clone();
         egui::Grid::new("model-params")
             .num_columns(4)
             .striped(true)
@@ -232,7 +316,7 @@ impl Inspector {
                     ui.horizontal(|ui| {
                         let mut uncertain = p.bounds.is_some();
                         if ui.checkbox(&mut uncertain, "").changed() {
-                            let b = uncertain.then(|| default_bounds(p, &doc.diagram));
+                            let b = uncertain.then(|| default_bounds(p, doc.diagram()));
                             doc.edit(|d| d.parameters[pname].bounds = b);
                         }
                         if let Some((mut lo, mut hi)) = p.bounds {
@@ -264,15 +348,18 @@ impl Inspector {
                     .desired_width(110.0),
             );
             let name = self.new_param.trim().to_string();
-            let ok = !name.is_empty() && !doc.diagram.parameters.contains_key(&name);
+            let ok = !name.is_empty() && !doc.diagram().parameters.contains_key(&name);
             if ui.add_enabled(ok, egui::Button::new("add")).clicked() {
                 doc.edit(|d| d.parameters.insert(name, Parameter::new(0.0, "", None, "")));
                 self.new_param.clear();
             }
         });
+        if !doc.is_root() {
+            return;
+        }
         ui.separator();
         ui.strong("Simulation");
-        let mut sim = doc.diagram.simulation.clone();
+        let mut sim = doc.diagram().simulation.clone();
         egui::Grid::new("sim").num_columns(2).show(ui, |ui| {
             ui.label("solver");
             egui::ComboBox::from_id_salt("solver")
@@ -305,7 +392,7 @@ impl Inspector {
             );
             ui.end_row();
         });
-        if sim != doc.diagram.simulation {
+        if sim != doc.diagram().simulation {
             doc.edit_merged("simulation", |d| d.simulation = sim);
         }
     }

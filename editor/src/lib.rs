@@ -13,6 +13,7 @@ pub mod edit;
 pub mod files;
 pub mod inspector;
 pub mod measure;
+pub mod navigate;
 pub mod palette;
 pub mod ports;
 pub mod runner;

@@ -207,10 +207,14 @@ pub fn check(registry: &Registry, d: &Diagram, source: &Source) -> Result<(), St
         .map_err(|e| e.to_string())
 }
 
-/// The block an error message names (`block 'valve'`, or any quoted block name).
-pub fn offending_block(message: &str, d: &Diagram) -> Option<String> {
+/// The block of `d` an error message names (`block 'valve'`, or any quoted block
+/// name). `d` is the subsystem at `view` of the compiled model, whose blocks the engine
+/// names `view/../block`.
+pub fn offending_block(message: &str, d: &Diagram, view: &[String]) -> Option<String> {
+    let prefix: String = view.iter().map(|v| format!("{v}/")).collect();
     let quoted = message.split('\'').skip(1).step_by(2);
     quoted
+        .filter_map(|q| q.strip_prefix(prefix.as_str()))
         .map(|q| q.split('/').next().unwrap_or(q))
         .find(|q| d.blocks.contains_key(*q))
         .map(str::to_string)
@@ -235,6 +239,14 @@ mod tests {
         assert_eq!(ifs.input_quantity("mass1.f"), Some(Quantity::Force));
         connect(&mut d, "pressure_source1.p", &Target::Outport("p".into()));
         let e = check(&reg, &d, &source(None, false)).unwrap_err();
-        assert_eq!(offending_block(&e, &d).as_deref(), Some("mass1"), "{e}");
+        assert_eq!(
+            offending_block(&e, &d, &[]).as_deref(),
+            Some("mass1"),
+            "{e}"
+        );
+        let view = ["sub".to_string()];
+        let nested = "block 'sub/mass1': input 'f' is not connected";
+        assert_eq!(offending_block(nested, &d, &view).as_deref(), Some("mass1"));
+        assert_eq!(offending_block(&e, &d, &view), None, "not inside 'sub'");
     }
 }

@@ -291,3 +291,205 @@ fn recovery_is_offered_and_bad_files_give_one_line() {
     let status = h.state().status.clone().unwrap();
     assert!(status.error && status.text.contains("bad.ron") && !status.text.contains('\n'));
 }
+
+/// A model with an inline subsystem `valve` (a gain) between its ports.
+const NESTED: &str = r#"Model(
+    name: "nested",
+    inports: [(name: "u", quantity: signal)],
+    outports: [(name: "y", from: "valve.y")],
+    blocks: {
+        "valve": (kind: "subsystem", inline: (
+            inports: [(name: "u", quantity: signal)],
+            outports: [(name: "y", from: "g.y")],
+            blocks: {"g": (kind: "gain", params: {"k": 2.0})},
+            wires: [(from: "u", to: ["g.u"])],
+            layout: {"g": (120.0, 60.0)},
+        )),
+    },
+    wires: [(from: "u", to: ["valve.u"])],
+    simulation: (solver: "rk4", dt: 0.01, t_end: 1.0),
+    layout: {"valve": (200.0, 100.0)},
+)
+"#;
+
+fn inline_valve(h: &Harness<'_, App>) -> Diagram {
+    let b = &h.state().doc().unwrap().diagram.blocks["valve"];
+    (**b.inline.as_ref().expect("still inline")).clone()
+}
+
+fn double_click(h: &mut Harness<'_, App>, pos: egui::Pos2) {
+    h.event(egui::Event::PointerMoved(pos));
+    h.step();
+    // Both clicks in one frame: the harness's frames are further apart than a double-click.
+    for _ in 0..2 {
+        for pressed in [true, false] {
+            h.input_mut().events.push(egui::Event::PointerButton {
+                pos,
+                button: egui::PointerButton::Primary,
+                pressed,
+                modifiers: Modifiers::NONE,
+            });
+        }
+    }
+    h.step();
+    h.run();
+}
+
+#[test]
+fn inline_subsystem_opens_in_place_and_edits_write_back() {
+    let cfg = tempfile::tempdir().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("nested.ron");
+    std::fs::write(&model, NESTED).unwrap();
+    let mut h = harness(cfg.path());
+    h.state_mut().open_path(&model);
+    h.run();
+    assert!(h.state().tab().unwrap().check.is_ok());
+
+    // Double-click the subsystem: its own canvas, with a breadcrumb back.
+    let key = servoscope_editor::canvas::Key {
+        tab: h.state().tab().unwrap().id,
+        ..Default::default()
+    };
+    // Node rects are reported in the canvas layer's coordinates.
+    let zoom = h.ctx.layer_transform_to_global(key.layer()).unwrap();
+    let at = zoom * h.get_by_label("valve").rect().center();
+    double_click(&mut h, at);
+    assert_eq!(h.state().tab().unwrap().view, ["valve"]);
+    let crumbs = h.query_all_by_label("nested.ron").count();
+    assert_eq!(crumbs, 2, "the tab and the breadcrumb's root");
+    assert!(h.query_by_label("g").is_some(), "the inner block is shown");
+    assert!(h.query_by_label("valve").is_some(), "breadcrumb leaf");
+
+    // A block added here lands in the inline model; the layout inside is kept.
+    h.get_by_label("sum").click();
+    h.run();
+    let inner = inline_valve(&h);
+    assert!(inner.blocks.contains_key("sum1"));
+    assert_eq!(inner.layout["g"], (120.0, 60.0));
+    let root = &h.state().doc().unwrap().diagram;
+    assert_eq!(root.blocks.len(), 1, "the model's own blocks are unchanged");
+
+    // Rename inside the subsystem: its wires follow.
+    h.state_mut().rename_block("g", "amp");
+    h.run();
+    let inner = inline_valve(&h);
+    assert_eq!(inner.outports[0].from, "amp.y");
+    assert_eq!(source_of(&inner, "amp.u").as_deref(), Some("u"));
+
+    // One history for the document: undo reaches into the subsystem.
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    h.run();
+    assert!(inline_valve(&h).blocks.contains_key("g"));
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    h.run();
+    assert!(!inline_valve(&h).blocks.contains_key("sum1"));
+    h.key_press_modifiers(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
+    h.run();
+
+    // Back to the model, save, and the file holds the edited subsystem.
+    h.get_by_label("⬅ Back").click();
+    h.run();
+    assert!(h.state().tab().unwrap().view.is_empty());
+    assert!(h.query_by_label("⬅ Back").is_none());
+    h.key_press_modifiers(Modifiers::COMMAND, Key::S);
+    h.run();
+    let saved = servoscope_engine::load::load_diagram(&model).unwrap();
+    let inner = saved.blocks["valve"].inline.as_ref().unwrap();
+    assert!(inner.blocks.contains_key("sum1"));
+    assert_eq!(inner.layout["g"], (120.0, 60.0));
+}
+
+#[test]
+fn subsystem_file_opens_as_its_own_document() {
+    let cfg = tempfile::tempdir().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("inner.ron"), GAIN).unwrap();
+    let outer_text = r#"Model(
+    name: "outer",
+    inports: [(name: "x", quantity: signal)],
+    outports: [(name: "z", from: "amp.y")],
+    blocks: {"amp": (kind: "subsystem", file: "inner.ron")},
+    wires: [(from: "x", to: ["amp.u"])],
+)
+"#;
+    let outer = dir.path().join("outer.ron");
+    std::fs::write(&outer, outer_text).unwrap();
+    let mut h = harness(cfg.path());
+    h.state_mut().open_path(&outer);
+    h.run();
+
+    // Open it from the inspector.
+    pick(&mut h, "block", "amp (subsystem)");
+    h.get_by_label("Open subsystem").click();
+    h.run();
+    assert_eq!(h.state().tabs.len(), 2);
+    let tab = h.state().tab().unwrap();
+    assert_eq!(
+        tab.doc.path.as_deref(),
+        Some(dir.path().join("inner.ron").as_path())
+    );
+    assert!(h.query_by_label("amp (inner.ron)").is_some(), "breadcrumb");
+
+    // Its edits are saved to its own file; the parent file is untouched.
+    h.get_by_label("sum").click();
+    h.run();
+    h.key_press_modifiers(Modifiers::COMMAND, Key::S);
+    h.run();
+    let inner = servoscope_engine::load::load_diagram(&dir.path().join("inner.ron")).unwrap();
+    assert!(inner.blocks.contains_key("sum1"));
+    assert_eq!(std::fs::read_to_string(&outer).unwrap(), outer_text);
+
+    // Back returns to the parent tab; opening again reuses the open tab.
+    h.get_by_label("⬅ Back").click();
+    h.run();
+    assert_eq!(h.state().active, 0);
+    h.state_mut().open_subsystem("amp");
+    h.run();
+    assert_eq!((h.state().tabs.len(), h.state().active), (2, 1));
+}
+
+#[test]
+fn rename_from_the_inspector_with_f2() {
+    let cfg = tempfile::tempdir().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("gain.ron");
+    std::fs::write(&model, GAIN).unwrap();
+    let mut h = harness(cfg.path());
+    h.state_mut().open_path(&model);
+    h.run();
+    pick(&mut h, "block", "g (gain)");
+
+    // F2 puts the cursor in the name field with the name selected: typing replaces it.
+    h.key_press(Key::F2);
+    h.run();
+    h.get_by_label("block name").type_text("amp");
+    h.run();
+    h.key_press(Key::Enter);
+    h.run();
+    let d = &h.state().doc().unwrap().diagram;
+    assert_eq!(d.blocks.keys().collect::<Vec<_>>(), ["amp"]);
+    assert_eq!(source_of(d, "amp.u").as_deref(), Some("u"));
+    assert_eq!(d.outports[0].from, "amp.y");
+    assert_eq!(h.state().inspected.as_deref(), Some("amp"));
+    assert!(h.state().tab().unwrap().check.is_ok());
+
+    // Refused names leave the model alone and say why.
+    for (bad, why) in [("u", "inport"), ("", "empty"), ("a.b", "'.'")] {
+        h.state_mut().rename_block("amp", bad);
+        h.run();
+        let status = h.state().status.clone().unwrap();
+        assert!(
+            status.error && status.text.contains(why),
+            "{bad:?}: {status:?}"
+        );
+        assert!(h.state().doc().unwrap().diagram.blocks.contains_key("amp"));
+    }
+
+    // One undo step restores the old name and its wires.
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    h.run();
+    let d = &h.state().doc().unwrap().diagram;
+    assert_eq!(d.blocks.keys().collect::<Vec<_>>(), ["g"]);
+    assert_eq!(d.outports[0].from, "g.y");
+}
