@@ -10,6 +10,7 @@ use crate::files::{self, Autosave, Recent, Recovery};
 use crate::inspector::{self, Inspector};
 use crate::measure::{MeasureDialog, Measurement};
 use crate::palette::Palette;
+use crate::picker::{Picker, Purpose};
 use crate::ports::{self, Interfaces};
 use crate::runner::{Poll, RunRequest, Runner};
 use crate::scopes::{Run, Scopes};
@@ -124,9 +125,14 @@ pub struct App {
     pub recent: Recent,
     autosave: Autosave,
     pub recoveries: Vec<Recovery>,
-    /// The path typed into the Open / Save as dialogs, when one is shown.
+    /// The path typed into the in-app Open / Save as dialogs, when one is shown.
     pub open_dialog: Option<String>,
     pub save_dialog: Option<String>,
+    /// Use the system's file dialogs for Open / Save as (off: the in-app ones).
+    pub native_dialogs: bool,
+    /// A file dialog asked for since the last frame.
+    asked: Option<Purpose>,
+    picker: Picker,
     /// Frames left to draw without input, so node sizes settle after a rebuild.
     settle: u8,
 }
@@ -163,6 +169,9 @@ impl App {
             autosave: Autosave::new(Duration::from_secs(30)),
             open_dialog: None,
             save_dialog: None,
+            native_dialogs: false,
+            asked: None,
+            picker: Picker::default(),
             settle: 3,
         }
     }
@@ -223,7 +232,7 @@ impl App {
             return;
         };
         if tab.doc.path.is_none() {
-            self.save_dialog = Some(String::new());
+            self.ask_save_as();
             return;
         }
         match tab.doc.save() {
@@ -239,6 +248,52 @@ impl App {
                 self.info(format!("saved {}", p.display()));
             }
             Err(e) => self.error(e),
+        }
+    }
+
+    /// Asks for a model file to open (system dialog, or the in-app one).
+    pub fn ask_open(&mut self) {
+        self.asked = Some(Purpose::Open);
+    }
+
+    /// Asks for a file to save the active document as.
+    pub fn ask_save_as(&mut self) {
+        if self.doc().is_some() {
+            self.asked = Some(Purpose::SaveAs);
+        }
+    }
+
+    /// Shows the file dialog asked for, and acts on the one that answered.
+    fn file_dialogs(&mut self, ctx: &egui::Context) {
+        if let Some(purpose) = self.asked.take() {
+            let current = self.doc().and_then(|d| d.path.clone());
+            if !self.native_dialogs {
+                let text = match purpose {
+                    Purpose::Open => String::new(),
+                    Purpose::SaveAs => current.map(|p| p.display().to_string()).unwrap_or_default(),
+                };
+                match purpose {
+                    Purpose::Open => self.open_dialog = Some(text),
+                    Purpose::SaveAs => self.save_dialog = Some(text),
+                }
+            } else if !self.picker.is_pending() {
+                let name = self
+                    .doc()
+                    .map(|d| d.title().trim_end_matches(" *").to_string());
+                let dir = current
+                    .as_deref()
+                    .and_then(Path::parent)
+                    .map(Path::to_path_buf)
+                    .or_else(files::models_dir);
+                self.picker
+                    .start(purpose, dir.as_deref(), name.as_deref(), ctx);
+            }
+        }
+        match self.picker.poll() {
+            Some((Purpose::Open, Some(p))) => self.open_path(&p),
+            Some((Purpose::SaveAs, Some(p))) => self.save_as(&p),
+            Some((_, None)) => self.info("no file chosen (File › Type a path… opens by path)"),
+            None => {}
         }
     }
 
@@ -443,7 +498,9 @@ impl App {
         let copy = k(cmd, Key::C) | copy_event;
         let cut = k(cmd, Key::X);
         let paste = k(cmd, Key::V) | paste_event;
+        let save_as = k(shift_cmd, Key::S);
         let save = k(cmd, Key::S);
+        let open = k(cmd, Key::O);
         let delete = k(Modifiers::NONE, Key::Delete) | k(Modifiers::NONE, Key::Backspace);
         let run = k(Modifiers::NONE, Key::F5);
         let rename = k(Modifiers::NONE, Key::F2);
@@ -462,8 +519,13 @@ impl App {
         if paste {
             self.paste();
         }
-        if save {
+        if save_as {
+            self.ask_save_as();
+        } else if save {
             self.save();
+        }
+        if open {
+            self.ask_open();
         }
         if run {
             self.start_run(ctx);
@@ -532,6 +594,7 @@ impl App {
             .show(ui, |ui| self.side_panel(ui));
         egui::CentralPanel::default().show(ui, |ui| self.central(ui));
         crate::dialogs::windows(self, &ctx);
+        self.file_dialogs(&ctx);
         if self.live_tuning && self.debounce.ready(Instant::now()) {
             self.start_run(&ctx);
         } else if self.debounce.is_pending() {

@@ -1,5 +1,6 @@
-//! Menus, the status bar and the small windows: open, save as, recovery, and the
-//! measurement page with its CSV mapping table.
+//! Menus, the status bar and the small windows: the in-app open and save as dialogs
+//! (used without system dialogs, and by "Type a path…"), recovery, and the measurement
+//! page with its CSV mapping table.
 
 use crate::app::App;
 use crate::document::Document;
@@ -18,7 +19,16 @@ pub fn menu_bar(app: &mut App, ui: &mut Ui) {
                     app.add_document(Document::default());
                     ui.close();
                 }
-                if ui.button("Open…").clicked() {
+                if ui.button("Open…").on_hover_text("Ctrl+O").clicked() {
+                    app.ask_open();
+                    ui.close();
+                }
+                if app.native_dialogs
+                    && ui
+                        .button("Type a path…")
+                        .on_hover_text("open a model by its path")
+                        .clicked()
+                {
                     app.open_dialog = Some(String::new());
                     ui.close();
                 }
@@ -48,9 +58,7 @@ pub fn menu_bar(app: &mut App, ui: &mut Ui) {
                     .add_enabled(has_doc, egui::Button::new("Save as…"))
                     .clicked()
                 {
-                    let cur = app.doc().and_then(|d| d.path.clone());
-                    app.save_dialog =
-                        Some(cur.map(|p| p.display().to_string()).unwrap_or_default());
+                    app.ask_save_as();
                     ui.close();
                 }
                 if ui.button("Load measurement…").clicked() {
@@ -156,7 +164,7 @@ pub fn welcome(app: &mut App, ui: &mut Ui) {
             app.add_document(Document::default());
         }
         if ui.button("Open…").clicked() {
-            app.open_dialog = Some(String::new());
+            app.ask_open();
         }
     });
     ui.separator();

@@ -15,6 +15,7 @@ pub mod inspector;
 pub mod measure;
 pub mod navigate;
 pub mod palette;
+pub mod picker;
 pub mod ports;
 pub mod runner;
 pub mod scopes;

@@ -1,6 +1,7 @@
 //! `servoscope-editor [MODEL.ron] [--csv DATA.csv] [--run]`: the desktop editor.
 //! Environment: `SERVOSCOPE_CONFIG_DIR` (recent files, recovery), `SERVOSCOPE_MODELS`
-//! (reference models), `SERVOSCOPE_AUTOSAVE_SECS` (default 30).
+//! (reference models), `SERVOSCOPE_AUTOSAVE_SECS` (default 30), `SERVOSCOPE_NATIVE_DIALOGS=0`
+//! (the in-app path dialogs instead of the system file dialogs).
 
 use servoscope_editor::{files, App};
 use std::path::PathBuf;
@@ -18,6 +19,7 @@ impl eframe::App for Window {
 
 fn main() -> eframe::Result {
     let mut app = App::new(servoscope_blocks::registry(), files::config_dir());
+    app.native_dialogs = std::env::var("SERVOSCOPE_NATIVE_DIALOGS").map_or(true, |v| v != "0");
     let autosave = std::env::var("SERVOSCOPE_AUTOSAVE_SECS").ok();
     if let Some(secs) = autosave.and_then(|s| s.parse::<u64>().ok()) {
         app.set_autosave_interval(std::time::Duration::from_secs(secs.max(1)));

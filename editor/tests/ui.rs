@@ -493,3 +493,49 @@ fn rename_from_the_inspector_with_f2() {
     assert_eq!(d.blocks.keys().collect::<Vec<_>>(), ["g"]);
     assert_eq!(d.outports[0].from, "g.y");
 }
+
+#[test]
+fn open_and_save_as_use_the_in_app_dialogs_without_system_ones() {
+    let cfg = tempfile::tempdir().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("gain.ron");
+    std::fs::write(&model, GAIN).unwrap();
+    let mut h = harness(cfg.path());
+    assert!(
+        !h.state().native_dialogs,
+        "tests cannot drive a system dialog"
+    );
+    h.run();
+    h.get_by_label("Open…").click(); // on the welcome page
+    h.run();
+    assert!(h.state().open_dialog.is_some());
+    assert!(
+        h.query_by_label("Open model").is_some(),
+        "the in-app window"
+    );
+    h.state_mut().open_dialog = Some(model.display().to_string());
+    h.run();
+    h.get_by_label("Open").click();
+    h.run();
+    assert_eq!(h.state().tabs.len(), 1);
+
+    // Save as: the in-app dialog proposes the current path.
+    h.get_by_label("File").click();
+    h.run();
+    h.get_by_label("Save as…").click();
+    h.run();
+    assert_eq!(
+        h.state().save_dialog.as_deref(),
+        Some(model.display().to_string().as_str())
+    );
+    let copy = dir.path().join("copy.ron");
+    h.state_mut().save_dialog = Some(copy.display().to_string());
+    h.run();
+    h.get_by_label("Save").click();
+    h.run();
+    assert!(copy.exists());
+    assert_eq!(
+        h.state().doc().unwrap().path.as_deref(),
+        Some(copy.as_path())
+    );
+}
