@@ -340,6 +340,8 @@ impl Canvas {
         };
         let widget = SnarlWidget::new().id(id).style(style);
         ui.style_mut().wrap_mode = Some(egui::TextWrapMode::Extend);
+        // Labels on nodes must not take the drag (text selection): it moves the block.
+        ui.style_mut().interaction.selectable_labels = false;
         let response = widget.show(&mut self.snarl, &mut viewer, ui);
         self.to_global = viewer.to_global;
         let mut out = Output {
@@ -573,15 +575,18 @@ impl SnarlViewer<NodeView> for Viewer<'_> {
         ui: &mut Ui,
         snarl: &mut Snarl<NodeView>,
     ) {
-        let v = &snarl[node];
+        if !self.double_click {
+            return;
+        }
         // The node's layer is zoomed and panned: compare in screen coordinates.
         let to_global = ui.ctx().layer_transform_to_global(ui.layer_id());
         let screen = to_global.unwrap_or_default() * rect;
-        let hit = ui
+        if ui
             .ctx()
             .pointer_interact_pos()
-            .is_some_and(|p| screen.contains(p));
-        if self.double_click && hit {
+            .is_some_and(|p| screen.contains(p))
+        {
+            let v = &snarl[node];
             self.open = match (&v.node, v.opens) {
                 (NodeRef::Block(n), true) => Some(n.clone()),
                 _ => None,

@@ -539,3 +539,43 @@ fn open_and_save_as_use_the_in_app_dialogs_without_system_ones() {
         Some(copy.as_path())
     );
 }
+
+#[test]
+fn a_block_drags_by_its_title_as_one_undo_step() {
+    let cfg = tempfile::tempdir().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("nested.ron");
+    std::fs::write(&model, NESTED).unwrap();
+    let mut h = harness(cfg.path());
+    h.state_mut().open_path(&model);
+    h.run();
+    let key = servoscope_editor::canvas::Key {
+        tab: h.state().tab().unwrap().id,
+        ..Default::default()
+    };
+    let zoom = h.ctx.layer_transform_to_global(key.layer()).unwrap();
+    let from = zoom * h.get_by_label("valve").rect().center();
+    let button = |pos, pressed| egui::Event::PointerButton {
+        pos,
+        button: egui::PointerButton::Primary,
+        pressed,
+        modifiers: Modifiers::NONE,
+    };
+    h.event(egui::Event::PointerMoved(from));
+    h.event(button(from, true));
+    for k in 1..=5 {
+        h.event(egui::Event::PointerMoved(
+            from + egui::vec2(12.0 * k as f32, 0.0),
+        ));
+    }
+    h.event(button(from + egui::vec2(60.0, 0.0), false));
+    h.run();
+    let (x, y) = h.state().doc().unwrap().diagram.layout["valve"];
+    assert!(x > 230.0 && y == 100.0, "moved to {x}, {y}");
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    h.run();
+    assert_eq!(
+        h.state().doc().unwrap().diagram.layout["valve"],
+        (200.0, 100.0)
+    );
+}
