@@ -159,6 +159,109 @@ fn bench_stiff_six_experiments() {
     );
 }
 
+fn model(file: &str) -> Model {
+    Model::load(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("models")
+            .join(file),
+    )
+    .unwrap()
+}
+
+/// Runs `model` from 0 to `t_end` with `sim`, `x_cmd` (if the model has inputs) from
+/// `cmd`, outputs every millisecond; returns the wall time and the `x` channel.
+fn timed_run(
+    model: &Model,
+    sim: &servoscope_engine::diagram::Simulation,
+    t_end: f64,
+    cmd: Option<Series>,
+) -> (f64, Vec<f64>) {
+    let reg = servoscope_blocks::registry();
+    let mut x = Vec::new();
+    let wall = best_of(3, || {
+        let mut c = model.compile(&reg, &Scope::new()).unwrap();
+        let mut inputs = servoscope_engine::Inputs::none(&c);
+        if let Some(cmd) = &cmd {
+            inputs.series[0] = Some(cmd.clone());
+        }
+        let spec = servoscope_engine::RunSpec {
+            t_start: 0.0,
+            t_end,
+            output_times: Some(
+                (0..=(t_end * 1e3).round() as usize)
+                    .map(|i| i as f64 * 1e-3)
+                    .collect(),
+            ),
+            ..Default::default()
+        };
+        let tr =
+            servoscope_engine::simulate(&mut c, sim, &mut inputs, &spec, &mut |_| true).unwrap();
+        x = tr.channel("x").unwrap().to_vec();
+    });
+    (wall, x)
+}
+
+fn bench_tandem_m5() {
+    let m = model("fbw_tandem_dirito_m5.ron");
+    let mut sim = m.diagram.simulation.clone();
+    sim.solver = "rk4".into();
+    sim.dt = Some(1.0 / 12000.0);
+    // 5 % of the +-20 mm stroke at 2 Hz, as in the paper's frequency responses.
+    let t_end = 4.0;
+    let t: Vec<f64> = (0..=8000).map(|i| i as f64 * 5e-4).collect();
+    let v = t
+        .iter()
+        .map(|t| 1e-3 * (std::f64::consts::TAU * 2.0 * t).sin())
+        .collect();
+    let (wall, x) = timed_run(&m, &sim, t_end, Some(Series::new(t, v)));
+    let amp = x[x.len() / 2..].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    println!("3. Di Rito tandem Model 5 (all effects), RK4 12 kHz, {t_end} s at 2 Hz, 5 % stroke");
+    println!(
+        "   {:.1} ms: {:.0}x faster than real time (target >= 50); ram amplitude {:.3} mm",
+        wall * 1e3,
+        t_end / wall,
+        amp * 1e3
+    );
+}
+
+/// NRMSE of `b` against `a` over the range of `a`.
+fn nrmse(a: &[f64], b: &[f64]) -> f64 {
+    let (lo, hi) = a
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(l, h), v| (l.min(*v), h.max(*v)));
+    let se: f64 = a.iter().zip(b).map(|(a, b)| (a - b).powi(2)).sum();
+    (se / a.len() as f64).sqrt() / (hi - lo)
+}
+
+fn bench_hopsan() {
+    // Hopsan's 1e-4 s run against our converged answer (tests/hopsan.rs): 0.72 % NRMSE.
+    const HOPSAN_1E4_ERROR: f64 = 0.0072;
+    let m = model("position_servo_hopsan.ron");
+    let mut sim = m.diagram.simulation.clone();
+    let t_end = sim.t_end;
+    sim.rtol = 1e-9;
+    sim.atol = 1e-9;
+    let (t_conv, converged) = timed_run(&m, &sim, t_end, None);
+    println!("4. Hopsan Position Servo, {t_end} s: time to Hopsan's 1e-4 s accuracy ({:.2} % NRMSE against the converged answer, which took {:.1} ms)", HOPSAN_1E4_ERROR * 100.0, t_conv * 1e3);
+    for tol in [1e-2, 3e-3, 1e-3, 3e-4, 1e-4, 3e-5, 1e-5, 1e-6] {
+        sim.rtol = tol;
+        sim.atol = tol;
+        let (wall, x) = timed_run(&m, &sim, t_end, None);
+        let e = nrmse(&converged, &x);
+        if e <= HOPSAN_1E4_ERROR {
+            println!(
+                "   stiff solver at rtol = atol = {tol:e}: {:.3} % in {:.2} ms; Hopsan reports 15-20 ms for its 1e-4 s run: ratio ours/Hopsan {:.2}-{:.2}",
+                e * 100.0,
+                wall * 1e3,
+                wall / 20e-3,
+                wall / 15e-3
+            );
+            return;
+        }
+    }
+    println!("   no tolerance down to 1e-6 reached it");
+}
+
 /// A model of `n` independent reference actuators, each a subsystem instance.
 fn many(n: usize) -> Model {
     let base = ddv().diagram;
@@ -290,6 +393,12 @@ fn main() {
     }
     if want("stiff") {
         bench_stiff_six_experiments();
+    }
+    if want("tandem") {
+        bench_tandem_m5();
+    }
+    if want("hopsan") {
+        bench_hopsan();
     }
     if want("scaling") {
         bench_scaling();

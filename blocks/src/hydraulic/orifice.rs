@@ -21,42 +21,63 @@ pub fn turbulent_flow(k: f64, dp: f64, dp_tr: f64) -> f64 {
 /// `Q = tanh(sqrt(Re/Re_t)) Q_T`,  `Re = c_re |Q|`
 ///
 /// where `Q_T` is the turbulent flow (same Cd, area and dp) and `c_re` the Reynolds
-/// number per unit flow. Substituting `r = sqrt(|Q|)` gives
-/// `phi(r) = r^2 - |Q_T| tanh(b r) = 0` with `b = sqrt(c_re/Re_t)`: `phi` is convex on
-/// `r > 0`, negative just above 0 and non-negative at `r0 = min(sqrt|Q_T|, b |Q_T|)`, so
-/// Newton started at `r0` decreases monotonically onto the unique positive root. A
-/// bisection fallback on the bracket `[0, r0]` guards against round-off; it always
-/// converges and never allocates. Returns the signed flow.
+/// number per unit flow. With `u = sqrt(c_re |Q| / Re_t)` this is one equation in one
+/// parameter, `f(u) = u^2 - a tanh(u) = 0` with `a = c_re |Q_T| / Re_t`, and
+/// `|Q| = u^2 Re_t / c_re`. Its limits are closed forms: `u = a - a^3/3` (laminar,
+/// `a < 1e-5`) and `u = sqrt(a)` (turbulent, `tanh(sqrt a) = 1` in f64). Between them
+/// `f` is convex on `u > 0` with one positive root: one fixed-point step from
+/// `min(sqrt a, a)` lands within about 10 % above it, and Halley steps (cubic) finish in
+/// two or three iterations, kept inside the bracket `[0, u0]` (bisection otherwise).
+/// Relative accuracy about 1e-12. Returns the signed flow.
 pub fn reynolds_flow(q_turb: f64, c_re: f64, re_t: f64) -> f64 {
     let qt = q_turb.abs();
     if qt == 0.0 || !qt.is_finite() {
         return if qt.is_finite() { 0.0 } else { q_turb };
     }
-    let b = (c_re / re_t).sqrt();
-    let mut hi = qt.sqrt().min(b * qt);
-    let mut lo = 0.0_f64;
-    let mut r = hi;
-    for _ in 0..100 {
-        let th = tanh_fast(b * r);
-        let phi = r * r - qt * th;
-        if phi > 0.0 {
-            hi = r;
+    let a = c_re * qt / re_t;
+    let u = if a < 1e-5 {
+        a * (1.0 - a * a / 3.0)
+    } else if a > TANH_ONE * TANH_ONE {
+        a.sqrt()
+    } else {
+        reynolds_root(a)
+    };
+    (u * u * (re_t / c_re)).min(qt).copysign(q_turb)
+}
+
+/// The positive root of `u^2 = a tanh(u)` for moderate `a` (see [`reynolds_flow`]).
+fn reynolds_root(a: f64) -> f64 {
+    let (mut lo, mut hi) = (0.0_f64, a.sqrt().min(a));
+    let mut u = (a * tanh_fast(hi)).sqrt();
+    for _ in 0..50 {
+        let th = tanh_fast(u);
+        let sech2 = 1.0 - th * th;
+        let f = u * u - a * th;
+        if f > 0.0 {
+            hi = u;
         } else {
-            lo = r;
+            lo = u;
         }
-        let dphi = 2.0 * r - qt * b * (1.0 - th * th);
-        let mut next = if dphi > 0.0 { r - phi / dphi } else { f64::NAN };
-        if !(next > lo && next < hi) {
-            next = 0.5 * (lo + hi);
-        }
-        let done = (next - r).abs() <= 1e-13 * r.max(1e-300);
-        r = next;
-        if done || hi - lo <= 1e-13 * hi {
+        let df = 2.0 * u - a * sech2;
+        let d2f = 2.0 + 2.0 * a * th * sech2;
+        let step = 2.0 * f * df / (2.0 * df * df - f * d2f);
+        let next = u - step;
+        let (next, done) = if next >= lo && next <= hi {
+            // A cubic step this small leaves an error far below round-off.
+            (next, step.abs() <= 1e-5 * u)
+        } else {
+            (0.5 * (lo + hi), hi - lo <= 1e-14 * hi)
+        };
+        u = next;
+        if done {
             break;
         }
     }
-    (r * r).copysign(q_turb)
+    u
 }
+
+/// Above this `tanh(x) == 1` in f64.
+const TANH_ONE: f64 = 19.1;
 
 /// How the discharge coefficient behaves.
 /// tanh for x >= 0 through one `exp` (about three times cheaper than libm's tanh,
@@ -65,7 +86,7 @@ pub fn reynolds_flow(q_turb: f64, c_re: f64, re_t: f64) -> f64 {
 fn tanh_fast(x: f64) -> f64 {
     if x < 1e-4 {
         x * (1.0 - x * x / 3.0)
-    } else if x > 19.1 {
+    } else if x > TANH_ONE {
         1.0
     } else {
         1.0 - 2.0 / ((2.0 * x).exp() + 1.0)
@@ -299,6 +320,30 @@ mod tests {
             assert!(qs.abs() <= qt.abs() && qs * qt >= 0.0);
         }
         assert_eq!(reynolds_flow(0.0, c_re, 1000.0), 0.0);
+    }
+
+    #[test]
+    fn reynolds_solution_is_accurate_across_the_transition() {
+        // Against bisection on the implicit equation in libm's tanh, over 20 decades of a.
+        for k in 0..=400 {
+            let a = 10f64.powf(-10.0 + 20.0 * k as f64 / 400.0);
+            let (mut lo, mut hi) = (0.0_f64, a.sqrt().min(a));
+            for _ in 0..200 {
+                let m = 0.5 * (lo + hi);
+                if m * m > a * m.tanh() {
+                    hi = m;
+                } else {
+                    lo = m;
+                }
+            }
+            let want = 0.5 * (lo + hi);
+            // reynolds_flow with c_re = re_t = 1 returns u^2 for Q_T = a.
+            let got = reynolds_flow(a, 1.0, 1.0).sqrt();
+            assert!(
+                (got - want).abs() <= 1e-12 * want,
+                "a = {a:e}: {got} vs {want}"
+            );
+        }
     }
 
     #[test]
