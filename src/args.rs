@@ -192,6 +192,10 @@ pub struct DataArgs {
     /// Bind a model name to a CSV column: --map x=EXP_PosFb:mm.
     #[arg(long = "map", value_name = "NAME=COLUMN[:UNIT]")]
     pub map: Vec<String>,
+    /// Keep only the experiments whose names match (comma separated, `*` wildcard), e.g.
+    /// fit on some runs and compare on others: --runs 'L1_*,L2_*'.
+    #[arg(long, value_delimiter = ',', value_name = "PATTERN")]
+    pub runs: Vec<String>,
 }
 
 #[derive(Args, Debug)]

@@ -61,7 +61,43 @@ pub fn experiments(a: &DataArgs) -> Result<Vec<Experiment>> {
     for f in &a.data {
         out.push(Experiment::from_file(f, &maps)?);
     }
-    Ok(out)
+    select_runs(out, &a.runs)
+}
+
+/// The experiments matching any of `patterns` (all when there are none); a pattern that
+/// matches nothing is an error listing the names there are.
+fn select_runs(exps: Vec<Experiment>, patterns: &[String]) -> Result<Vec<Experiment>> {
+    if patterns.is_empty() {
+        return Ok(exps);
+    }
+    if let Some(p) = patterns
+        .iter()
+        .find(|p| !exps.iter().any(|e| wildcard_match(p, &e.name)))
+    {
+        let names: Vec<&str> = exps.iter().map(|e| e.name.as_str()).collect();
+        return Err(Error::Usage(format!(
+            "--runs '{p}' matches no experiment (there are: {})",
+            names.join(", ")
+        )));
+    }
+    Ok(exps
+        .into_iter()
+        .filter(|e| patterns.iter().any(|p| wildcard_match(p, &e.name)))
+        .collect())
+}
+
+/// `*` matches any run of characters; everything else matches itself.
+fn wildcard_match(pattern: &str, name: &str) -> bool {
+    match pattern.split_once('*') {
+        None => pattern == name,
+        Some((head, rest)) => {
+            name.starts_with(head)
+                && (0..=name.len() - head.len()).any(|i| {
+                    name.is_char_boundary(head.len() + i)
+                        && wildcard_match(rest, &name[head.len() + i..])
+                })
+        }
+    }
 }
 
 /// A progress bar on a terminal, nothing otherwise.
@@ -124,5 +160,21 @@ fn same_file(a: &Path, b: &Path) -> bool {
     match (a.canonicalize(), b.canonicalize()) {
         (Ok(x), Ok(y)) => x == y,
         _ => false,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::wildcard_match;
+
+    #[test]
+    fn wildcards_match_runs_of_characters() {
+        assert!(wildcard_match("L1_*", "L1_P3"));
+        assert!(wildcard_match("*_P3", "L4_P3"));
+        assert!(wildcard_match("L*P*", "L2_P1"));
+        assert!(wildcard_match("sweep_small", "sweep_small"));
+        assert!(!wildcard_match("L1_*", "L4_P1"));
+        assert!(!wildcard_match("L1", "L1_P1"));
+        assert!(wildcard_match("*", ""));
     }
 }
