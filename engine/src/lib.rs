@@ -9,6 +9,7 @@ pub mod analysis;
 pub mod block;
 pub mod compile;
 pub mod compiled;
+mod coupling;
 pub mod diagram;
 pub mod effect;
 pub mod error;

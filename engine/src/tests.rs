@@ -364,6 +364,54 @@ fn a_crossing_that_fires_again_at_once_stops_the_run_naming_its_block() {
 }
 
 #[test]
+fn independent_chains_are_separate_state_groups_and_the_stiff_solver_agrees() {
+    // Two lags x' = c - k x fed by one constant (a shared source couples nothing), and
+    // a third lag fed by the first: groups {a, c} and {b}.
+    let text = r#"(blocks: {
+        "c": (kind: "constant", params: {"value": 1.0}),
+        "a": (kind: "integrator"), "a_sub": (kind: "sub"), "a_k": (kind: "gain", params: {"k": 1000.0}),
+        "b": (kind: "integrator"), "b_sub": (kind: "sub"), "b_k": (kind: "gain", params: {"k": 2.0}),
+        "d": (kind: "integrator"), "d_sub": (kind: "sub"), "d_k": (kind: "gain", params: {"k": 5.0}),
+    },
+    wires: [
+        (from: "c.y", to: ["a_sub.a", "b_sub.a"]),
+        (from: "a.y", to: ["a_sub.b", "d_sub.a"]), (from: "a_sub.y", to: ["a_k.u"]), (from: "a_k.y", to: ["a.u"]),
+        (from: "b.y", to: ["b_sub.b"]), (from: "b_sub.y", to: ["b_k.u"]), (from: "b_k.y", to: ["b.u"]),
+        (from: "d.y", to: ["d_sub.b"]), (from: "d_sub.y", to: ["d_k.u"]), (from: "d_k.y", to: ["d.u"]),
+    ],
+    outports: [(name: "a", from: "a.y"), (name: "b", from: "b.y"), (name: "d", from: "d.y")])"#;
+    let m = model(text).unwrap();
+    let names =
+        |g: &[usize]| -> Vec<String> { g.iter().map(|&i| m.state_names()[i].clone()).collect() };
+    let groups: Vec<Vec<String>> = m
+        .independent_state_groups()
+        .iter()
+        .map(|g| names(g))
+        .collect();
+    assert_eq!(groups.len(), 2, "{groups:?}");
+    assert!(
+        groups.iter().any(|g| g.len() == 2
+            && g.iter().any(|s| s.starts_with("a."))
+            && g.iter().any(|s| s.starts_with("d."))),
+        "{groups:?}"
+    );
+    // The stiff solver (block-diagonal Jacobian) against the closed forms:
+    // a = 1 - e^-1000t, b = 1 - e^-2t, d' = 5 (a - d).
+    let mut m = model(text).unwrap();
+    let tr = run(&mut m, "stiff", None, 1.0);
+    let at_end = |ch: &str| *tr.channel(ch).unwrap().last().unwrap();
+    assert!((at_end("a") - 1.0).abs() < 1e-6);
+    assert!(
+        (at_end("b") - (1.0 - (-2.0f64).exp())).abs() < 1e-6,
+        "{}",
+        at_end("b")
+    );
+    // d = 1 - (1000 e^-5t - 5 e^-1000t) / 995
+    let d = 1.0 - (1000.0 * (-5.0f64).exp() - 5.0 * (-1000.0f64).exp()) / 995.0;
+    assert!((at_end("d") - d).abs() < 1e-6, "{} vs {d}", at_end("d"));
+}
+
+#[test]
 fn discrete_controller_at_600_hz_in_a_continuous_loop_matches_the_exact_recursion() {
     // plant x' = u (integrator), u held: x_{k+1} = x_k + T kp (r - x_k), exactly.
     let text = r#"(blocks: {

@@ -41,6 +41,10 @@ pub trait Stepper: Send {
     /// Forget step history after a discontinuity (event, sample hit); the next step
     /// starts afresh from the state the caller passes.
     fn reset(&mut self);
+    /// Tells the solver that the states fall into `groups` (a partition of the state
+    /// indices) whose derivatives never depend on another group's states. Solvers that
+    /// use a Jacobian exploit it; the others ignore it. An invalid partition is ignored.
+    fn set_independent_groups(&mut self, _groups: &[Vec<usize>]) {}
     /// Takes one accepted step from `t` (never beyond `t_stop`), updating `x` in place,
     /// and returns the new time. Errors: [`SimError::StepTooSmall`] naming the state
     /// (by index, as `"#i"`) with the largest error, or an error of the system.

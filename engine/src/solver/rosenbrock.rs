@@ -12,9 +12,12 @@
 //! first step after a restart, and only the step size is carried over.
 //!
 //! Models are non-autonomous (inputs vary with time), so the stages include the
-//! `df/dt` term, by forward difference. The Jacobian is by forward differences, column
-//! by column, recomputed at every step; a rejected step is retried with a smaller step
-//! and the same Jacobian.
+//! `df/dt` term, by forward difference. The Jacobian is by forward differences,
+//! recomputed at every step; a rejected step is retried with a smaller step and the same
+//! Jacobian. When the model's states fall into groups that never affect each other
+//! ([`Stepper::set_independent_groups`]), the Jacobian is block diagonal: one model
+//! evaluation perturbs one state of every group at once, and each group has its own
+//! dense LU, so independent subsystems cost linearly in their number.
 
 use super::control::{
     add_comb, clip_step, initial_step, lin_comb, step_too_small, Controller, Norm, Settings,
@@ -80,15 +83,50 @@ const CC: [&[f64]; 6] = [
 /// PI weight of the controller (0: plain step control).
 const BETA: f64 = 0.0;
 
-/// Rodas4 with step-size control; see the module documentation.
-pub struct Rosenbrock {
-    n: usize,
-    set: Settings,
-    /// Jacobian df/dx, row-major.
+/// One diagonal block of the Jacobian: the states of a group and their matrices.
+struct Group {
+    /// State indices, increasing.
+    states: Vec<usize>,
+    /// Jacobian df/dx of the group, row-major.
     jac: Vec<f64>,
-    /// LU factors of `I/(gamma h) - J`.
+    /// LU factors of `I/(gamma h) - J` of the group.
     lu: Vec<f64>,
     piv: Vec<usize>,
+    /// A right-hand side gathered from the group's states.
+    rhs: Vec<f64>,
+}
+
+impl Group {
+    fn new(states: Vec<usize>) -> Self {
+        let m = states.len();
+        Group {
+            states,
+            jac: vec![0.0; m * m],
+            lu: vec![0.0; m * m],
+            piv: vec![0; m],
+            rhs: vec![0.0; m],
+        }
+    }
+
+    /// Solves the group's rows of `(I/(gamma h) - J) z = v` in place in `v`.
+    fn solve(&mut self, v: &mut [f64]) {
+        for (r, &i) in self.rhs.iter_mut().zip(&self.states) {
+            *r = v[i];
+        }
+        lu_solve(&self.lu, self.states.len(), &self.piv, &mut self.rhs);
+        for (r, &i) in self.rhs.iter().zip(&self.states) {
+            v[i] = *r;
+        }
+    }
+}
+
+/// Rodas4 with step-size control; see the module documentation.
+pub struct Rosenbrock {
+    set: Settings,
+    /// The diagonal blocks of the Jacobian (one holding every state by default).
+    groups: Vec<Group>,
+    /// Perturbation of each state in the Jacobian.
+    delta: Vec<f64>,
     /// f at the step start.
     f0: Vec<f64>,
     /// df/dt at the step start.
@@ -108,11 +146,9 @@ impl Rosenbrock {
     /// A solver for `n` states.
     pub fn new(n: usize, tol: Tolerances) -> Self {
         Rosenbrock {
-            n,
             set: Settings::new(&tol, n),
-            jac: vec![0.0; n * n],
-            lu: vec![0.0; n * n],
-            piv: vec![0; n],
+            groups: vec![Group::new((0..n).collect())],
+            delta: vec![0.0; n],
             f0: vec![0.0; n],
             dfdt: vec![0.0; n],
             k: std::array::from_fn(|_| vec![0.0; n]),
@@ -123,8 +159,9 @@ impl Rosenbrock {
         }
     }
 
-    /// Forward-difference Jacobian and df/dt at `(t, x)`, where f is `f0`. The time
-    /// perturbation stays before `t_stop` (a breakpoint may lie there).
+    /// Forward-difference Jacobian and df/dt at `(t, x)`, where f is `f0`: evaluation `c`
+    /// perturbs the `c`-th state of every group. The time perturbation stays before
+    /// `t_stop` (a breakpoint may lie there).
     fn jacobian(
         &mut self,
         sys: &mut dyn OdeSystem,
@@ -132,43 +169,57 @@ impl Rosenbrock {
         x: &[f64],
         t_stop: f64,
     ) -> Result<(), SimError> {
-        let n = self.n;
         let sqrt_eps = f64::EPSILON.sqrt();
         self.y.copy_from_slice(x);
-        for (j, &xj) in x.iter().enumerate() {
-            let mut typical = self.set.atol[j] / self.set.rtol;
-            if !(typical.is_finite() && typical > 0.0) {
-                typical = 1.0;
+        let widest = self
+            .groups
+            .iter()
+            .map(|g| g.states.len())
+            .max()
+            .unwrap_or(0);
+        for c in 0..widest {
+            for g in self.groups.iter().filter(|g| g.states.len() > c) {
+                let j = g.states[c];
+                let mut typical = self.set.atol[j] / self.set.rtol;
+                if !(typical.is_finite() && typical > 0.0) {
+                    typical = 1.0;
+                }
+                self.y[j] = x[j] + sqrt_eps * x[j].abs().max(typical);
+                self.delta[j] = self.y[j] - x[j];
             }
-            self.y[j] = xj + sqrt_eps * xj.abs().max(typical);
-            let delta = self.y[j] - xj;
             sys.rhs(t, &self.y, &mut self.fy)?;
-            for i in 0..n {
-                self.jac[i * n + j] = (self.fy[i] - self.f0[i]) / delta;
+            for g in self.groups.iter_mut().filter(|g| g.states.len() > c) {
+                let (m, j) = (g.states.len(), g.states[c]);
+                for (r, &i) in g.states.iter().enumerate() {
+                    g.jac[r * m + c] = (self.fy[i] - self.f0[i]) / self.delta[j];
+                }
+                self.y[j] = x[j];
             }
-            self.y[j] = xj;
         }
         let dt = (f64::EPSILON * t.abs().max(1e-5))
             .sqrt()
             .min(0.5 * (t_stop - t));
         let dt = (t + dt) - t;
         sys.rhs(t + dt, x, &mut self.fy)?;
-        for i in 0..n {
-            self.dfdt[i] = (self.fy[i] - self.f0[i]) / dt;
+        for ((d, f), f0) in self.dfdt.iter_mut().zip(&self.fy).zip(&self.f0) {
+            *d = (f - f0) / dt;
         }
         Ok(())
     }
 
-    /// Factors `I/(gamma h) - J`; fails with the column of a zero pivot.
+    /// Factors `I/(gamma h) - J` group by group; fails with the state of a zero pivot.
     fn factor(&mut self, h: f64) -> Result<(), usize> {
-        let n = self.n;
-        for (l, j) in self.lu.iter_mut().zip(&self.jac) {
-            *l = -j;
+        for g in &mut self.groups {
+            let m = g.states.len();
+            for (l, j) in g.lu.iter_mut().zip(&g.jac) {
+                *l = -j;
+            }
+            for i in 0..m {
+                g.lu[i * m + i] += 1.0 / (GAMMA * h);
+            }
+            lu_factor(&mut g.lu, m, &mut g.piv).map_err(|col| g.states[col])?;
         }
-        for i in 0..n {
-            self.lu[i * n + i] += 1.0 / (GAMMA * h);
-        }
-        lu_factor(&mut self.lu, n, &mut self.piv)
+        Ok(())
     }
 
     /// Computes the six stages of step `h`, leaving the new state in `y` and the error
@@ -196,7 +247,9 @@ impl Rosenbrock {
                 add_comb(ki, h * D[i], &[1.0], std::slice::from_ref(&self.dfdt));
             }
             add_comb(ki, 1.0 / h, CC[i], done);
-            lu_solve(&self.lu, self.n, &self.piv, ki);
+            for g in &mut self.groups {
+                g.solve(ki);
+            }
         }
         for (y, k) in self.y.iter_mut().zip(&self.k[5]) {
             *y += k;
@@ -256,6 +309,20 @@ impl Stepper for Rosenbrock {
 
     fn adaptive(&self) -> bool {
         true
+    }
+
+    fn set_independent_groups(&mut self, groups: &[Vec<usize>]) {
+        let n = self.delta.len();
+        let covered: usize = groups.iter().map(Vec::len).sum();
+        let mut seen = vec![false; n];
+        let valid = covered == n
+            && groups
+                .iter()
+                .flatten()
+                .all(|&i| i < n && !std::mem::replace(&mut seen[i], true));
+        if valid && !groups.is_empty() {
+            self.groups = groups.iter().cloned().map(Group::new).collect();
+        }
     }
 }
 
