@@ -156,3 +156,126 @@ fn bode_prints_the_linearised_closed_loop_response() {
         "{out}"
     );
 }
+
+/// `x_cmd` steps to 1 mm at 10 ms; 150 ms at 1 kHz. The measured file adds the model's
+/// `x` from `truth` (a CSV written by `run`).
+fn step_command() -> String {
+    let mut text = String::from("t,x_cmd,f_load\n");
+    for i in 0..=150 {
+        let t = i as f64 * 1e-3;
+        text += &format!("{t:.3},{},0\n", if t >= 0.01 { 1e-3 } else { 0.0 });
+    }
+    text
+}
+
+fn with_measured_x(cmd: &str, truth: &str) -> String {
+    cmd.lines()
+        .zip(truth.lines())
+        .map(|(c, t)| format!("{c},{}\n", t.split(',').nth(1).unwrap()))
+        .collect()
+}
+
+#[test]
+fn apply_keeps_the_model_history_and_the_report_draws_it_as_the_ladder() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path();
+    let run = |args: &[&str]| {
+        let (ok, out, err) = servoscope(args, p);
+        assert!(ok, "{args:?}: {err}");
+        out
+    };
+    std::fs::write(p.join("cmd.csv"), step_command()).unwrap();
+    // Measurements with a 10 ms sensor lag the reference model lacks.
+    run(&[
+        "apply",
+        &model(),
+        "--effect",
+        "sensor_lag",
+        "--data",
+        "cmd.csv",
+        "-o",
+        "lag.ron",
+    ]);
+    run(&[
+        "run",
+        "lag.ron",
+        "--data",
+        "cmd.csv",
+        "--set",
+        "sensor_tau_s=0.01",
+        "-o",
+        "truth.csv",
+    ]);
+    let truth = std::fs::read_to_string(p.join("truth.csv")).unwrap();
+    std::fs::write(
+        p.join("bench.csv"),
+        with_measured_x(&step_command(), &truth),
+    )
+    .unwrap();
+
+    run(&[
+        "apply",
+        &model(),
+        "--effect",
+        "sensor_lag",
+        "--data",
+        "bench.csv",
+        "-o",
+        "v1.ron",
+    ]);
+    run(&[
+        "apply",
+        "v1.ron",
+        "--effect",
+        "control_delay",
+        "--data",
+        "bench.csv",
+        "-o",
+        "v2.ron",
+    ]);
+    let history = |f: &str| {
+        servoscope_engine::load::load_diagram(&p.join(f))
+            .unwrap()
+            .history
+    };
+    let (v1, v2) = (history("v1.ron"), history("v2.ron"));
+    let labels: Vec<&str> = v2.iter().map(|v| v.label.as_str()).collect();
+    assert_eq!(
+        labels,
+        [
+            "baseline",
+            "+sensor_lag on sensor",
+            "+control_delay on controller"
+        ]
+    );
+    assert_eq!(&v2[..2], &v1[..]);
+    assert!(v2.iter().all(|v| v.data == "bench"));
+    assert!(
+        v1[0].error_percent > 5.0 && v1[1].error_percent < 0.05,
+        "{v1:?}"
+    );
+
+    let out = run(&[
+        "diagnose",
+        "v2.ron",
+        "--data",
+        "bench.csv",
+        "--only",
+        "sensor_lag",
+        "--report",
+        "rep",
+    ]);
+    assert!(
+        out.contains("history on these experiments: baseline"),
+        "{out}"
+    );
+    let ladder = std::fs::read_to_string(p.join("rep/ladder_00.svg")).unwrap();
+    for label in [
+        "baseline",
+        "+sensor_lag on sensor",
+        "+control_delay on controller",
+        "calibrated",
+    ] {
+        assert!(ladder.contains(label), "{label} missing from the ladder");
+    }
+}

@@ -31,9 +31,25 @@ pub struct Diagram {
     /// Editor positions of blocks; the physics ignores it.
     #[serde(default, skip_serializing_if = "IndexMap::is_empty")]
     pub layout: IndexMap<String, (f32, f32)>,
+    /// The versions this model came from and their errors (written by `fit` and
+    /// `apply`): the error ladder across runs. The physics ignores it.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub history: Vec<Version>,
     /// The comment lines at the top of the file, kept so that saving preserves them.
     #[serde(skip)]
     pub header: String,
+}
+
+/// One version of a model in its history: what was done, on which data, with what
+/// error (mean NRMSE over experiments and channels, as `compare` prints it).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Version {
+    /// "baseline", "calibrated", "+stribeck_friction on piston" ...
+    pub label: String,
+    /// The experiments the error was measured on (their names, comma separated).
+    pub data: String,
+    pub error_percent: f64,
 }
 
 /// A named model parameter. `value` is in `unit` (converted to SI when the unit is a
@@ -187,6 +203,33 @@ impl Diagram {
             Some((b, p)) => (b, Some(p)),
             None => (path, None),
         }
+    }
+
+    /// Appends a version, measured on `data`; the first one on that data is preceded by
+    /// `before` (the model it started from), so each data set's ladder starts at a
+    /// baseline.
+    pub fn record_version(&mut self, data: &str, before: (&str, f64), after: (&str, f64)) {
+        if !self.history.iter().any(|v| v.data == data) {
+            self.history.push(Version {
+                label: before.0.to_string(),
+                data: data.to_string(),
+                error_percent: before.1,
+            });
+        }
+        self.history.push(Version {
+            label: after.0.to_string(),
+            data: data.to_string(),
+            error_percent: after.1,
+        });
+    }
+
+    /// The history on `data`, as (label, error %) steps.
+    pub fn ladder(&self, data: &str) -> Vec<(String, f64)> {
+        self.history
+            .iter()
+            .filter(|v| v.data == data)
+            .map(|v| (v.label.clone(), v.error_percent))
+            .collect()
     }
 }
 

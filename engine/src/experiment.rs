@@ -85,6 +85,12 @@ impl Experiment {
     }
 }
 
+/// Names a set of experiments (for a model's history): their names, comma separated.
+pub fn data_key(exps: &[Experiment]) -> String {
+    let names: Vec<&str> = exps.iter().map(|e| e.name.as_str()).collect();
+    names.join(",")
+}
+
 /// A suite file (RON): experiments with their column maps and parameter values.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -143,6 +143,7 @@ pub fn demo(out: &Path) -> Result<()> {
         &d,
         Some(&after),
         regions,
+        &[],
     )?;
     Ok(())
 }

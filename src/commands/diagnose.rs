@@ -9,7 +9,7 @@ use servoscope_engine::analysis::fit::noise_map;
 use servoscope_engine::analysis::{
     diagnose as run_diagnose, DiagnoseOptions, Diagnosis, FitOptions,
 };
-use servoscope_engine::experiment::Model;
+use servoscope_engine::experiment::{data_key, Model};
 use servoscope_engine::{Error, Result};
 use std::sync::Mutex;
 
@@ -64,6 +64,14 @@ pub fn diagnose(a: &DiagnoseArgs) -> Result<()> {
         b.finish_and_clear();
     }
     print_diagnosis(&d);
+    let history = model.diagram.ladder(&data_key(&exps));
+    if !history.is_empty() {
+        let steps: Vec<String> = history
+            .iter()
+            .map(|(label, e)| format!("{label} {e:.4} %"))
+            .collect();
+        println!("history on these experiments: {}", steps.join(" -> "));
+    }
     if let Some(p) = &a.json {
         write_json(p, &diagnosis_json(&d))?;
     }
@@ -87,6 +95,7 @@ pub fn diagnose(a: &DiagnoseArgs) -> Result<()> {
             &d,
             improved,
             regions,
+            &model.diagram.ladder(&data_key(&exps)),
         )?;
     }
     Ok(())
@@ -243,7 +252,12 @@ pub fn apply(a: &ApplyArgs) -> Result<()> {
         100.0 * after,
         e.id
     );
-    let fitted = with_values(&new_model.diagram, &res);
+    let mut fitted = with_values(&new_model.diagram, &res);
+    fitted.record_version(
+        &data_key(&exps),
+        ("baseline", 100.0 * before.error),
+        (&format!("+{} on {block}", e.id), 100.0 * after),
+    );
     super::common::write_model(
         &Model {
             diagram: fitted,

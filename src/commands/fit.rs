@@ -7,6 +7,7 @@ use super::compare::print_comparison;
 use crate::args::FitArgs;
 use servoscope_engine::analysis::fit::{fit_global, noise_map, Objective};
 use servoscope_engine::analysis::{uncertain_params, FitOptions};
+use servoscope_engine::experiment::data_key;
 use servoscope_engine::{Error, Result};
 
 pub fn fit(a: &FitArgs) -> Result<()> {
@@ -99,6 +100,14 @@ pub fn fit(a: &FitArgs) -> Result<()> {
         print_comparison(after);
     }
     if let Some(out) = &a.out {
+        let mut model = model.clone();
+        if let Some(after) = &result.after {
+            model.diagram.record_version(
+                &data_key(&exps),
+                ("baseline", 100.0 * before.error),
+                ("calibrated", 100.0 * after.error),
+            );
+        }
         write_model(&model, &a.model, out, &result.scope())?;
         println!("wrote {}", out.display());
     }
