@@ -179,33 +179,21 @@ fn with_measured_x(cmd: &str, truth: &str) -> String {
 fn apply_keeps_the_model_history_and_the_report_draws_it_as_the_ladder() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path();
-    let run = |args: &[&str]| {
-        let (ok, out, err) = servoscope(args, p);
-        assert!(ok, "{args:?}: {err}");
+    // A command line, words split on spaces; MODEL is the reference model.
+    let model = model();
+    let run = |line: &str| {
+        let args: Vec<&str> = line
+            .split_whitespace()
+            .map(|w| if w == "MODEL" { model.as_str() } else { w })
+            .collect();
+        let (ok, out, err) = servoscope(&args, p);
+        assert!(ok, "{line}: {err}");
         out
     };
     std::fs::write(p.join("cmd.csv"), step_command()).unwrap();
     // Measurements with a 10 ms sensor lag the reference model lacks.
-    run(&[
-        "apply",
-        &model(),
-        "--effect",
-        "sensor_lag",
-        "--data",
-        "cmd.csv",
-        "-o",
-        "lag.ron",
-    ]);
-    run(&[
-        "run",
-        "lag.ron",
-        "--data",
-        "cmd.csv",
-        "--set",
-        "sensor_tau_s=0.01",
-        "-o",
-        "truth.csv",
-    ]);
+    run("apply MODEL --effect sensor_lag --data cmd.csv -o lag.ron");
+    run("run lag.ron --data cmd.csv --set sensor_tau_s=0.01 -o truth.csv");
     let truth = std::fs::read_to_string(p.join("truth.csv")).unwrap();
     std::fs::write(
         p.join("bench.csv"),
@@ -213,26 +201,8 @@ fn apply_keeps_the_model_history_and_the_report_draws_it_as_the_ladder() {
     )
     .unwrap();
 
-    run(&[
-        "apply",
-        &model(),
-        "--effect",
-        "sensor_lag",
-        "--data",
-        "bench.csv",
-        "-o",
-        "v1.ron",
-    ]);
-    run(&[
-        "apply",
-        "v1.ron",
-        "--effect",
-        "control_delay",
-        "--data",
-        "bench.csv",
-        "-o",
-        "v2.ron",
-    ]);
+    run("apply MODEL --effect sensor_lag --data bench.csv -o v1.ron");
+    run("apply v1.ron --effect control_delay --data bench.csv -o v2.ron");
     let history = |f: &str| {
         servoscope_engine::load::load_diagram(&p.join(f))
             .unwrap()
@@ -255,16 +225,7 @@ fn apply_keeps_the_model_history_and_the_report_draws_it_as_the_ladder() {
         "{v1:?}"
     );
 
-    let out = run(&[
-        "diagnose",
-        "v2.ron",
-        "--data",
-        "bench.csv",
-        "--only",
-        "sensor_lag",
-        "--report",
-        "rep",
-    ]);
+    let out = run("diagnose v2.ron --data bench.csv --only sensor_lag --report rep");
     assert!(
         out.contains("history on these experiments: baseline"),
         "{out}"
