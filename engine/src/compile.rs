@@ -538,6 +538,7 @@ pub fn compile(
 
     // Inputs: every one connected, mapped to its driving slot.
     let mut input_map = Vec::with_capacity(n_in);
+    let mut input_direct = Vec::with_capacity(n_in);
     let mut producer: Vec<Vec<(usize, bool)>> = vec![Vec::new(); fl.blocks.len()];
     for (bi, b) in fl.blocks.iter().enumerate() {
         for (i, net) in b.inputs.iter().enumerate() {
@@ -561,6 +562,7 @@ pub fn compile(
                 ))
             })?;
             input_map.push(slot_of_net[net]);
+            input_direct.push(port.direct || b.built.spec.constraint);
             if let Net::Driver { block, .. } = fl.nets[net] {
                 producer[bi].push((block, port.direct || b.built.spec.constraint));
             }
@@ -694,6 +696,7 @@ pub fn compile(
         info,
         slots,
         input_map,
+        input_direct,
         schedule,
         loops,
         signals,

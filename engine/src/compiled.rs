@@ -111,6 +111,8 @@ pub struct Compiled {
     pub(crate) info: Vec<BlockInfo>,
     pub(crate) slots: Vec<Slot>,
     pub(crate) input_map: Vec<usize>,
+    /// Per input slot: does the block's output depend on it at once (feedthrough)?
+    pub(crate) input_direct: Vec<bool>,
     pub(crate) schedule: Vec<Step>,
     pub(crate) loops: Vec<AlgebraicLoop>,
     pub(crate) signals: Vec<f64>,

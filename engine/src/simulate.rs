@@ -203,7 +203,7 @@ pub fn simulate(
             spec.t_start, spec.t_end
         )));
     }
-    stepper.set_independent_groups(&model.independent_state_groups());
+    stepper.set_structure(&model.jacobian_structure());
     if spec.t_end.partial_cmp(&spec.t_start) != Some(std::cmp::Ordering::Greater) {
         return Err(Error::Usage(format!(
             "end time {} must be after start time {}",

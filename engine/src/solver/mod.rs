@@ -35,16 +35,53 @@ pub struct Tolerances {
     pub h_min: f64,
 }
 
+/// The structural pattern of df/dx: `rows[j]` lists the derivatives that can depend on
+/// state `j`; `groups` partition the states so that no derivative depends on a state of
+/// another group (each is one diagonal block of the Jacobian).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct JacobianStructure {
+    pub groups: Vec<Vec<usize>>,
+    pub rows: Vec<Vec<usize>>,
+}
+
+impl JacobianStructure {
+    /// Columns that can be evaluated together (no derivative depends on two of them),
+    /// greedily, widest columns first: each colour costs one model evaluation.
+    pub fn colours(&self) -> Vec<Vec<usize>> {
+        let n = self.rows.len();
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by_key(|&j| std::cmp::Reverse(self.rows[j].len()));
+        let mut colours: Vec<(Vec<usize>, Vec<bool>)> = Vec::new();
+        for j in order {
+            let rows = &self.rows[j];
+            match colours
+                .iter_mut()
+                .find(|(_, used)| rows.iter().all(|&i| !used[i]))
+            {
+                Some((cols, used)) => {
+                    cols.push(j);
+                    rows.iter().for_each(|&i| used[i] = true);
+                }
+                None => {
+                    let mut used = vec![false; n];
+                    rows.iter().for_each(|&i| used[i] = true);
+                    colours.push((vec![j], used));
+                }
+            }
+        }
+        colours.into_iter().map(|(cols, _)| cols).collect()
+    }
+}
+
 /// A one-step method.
 pub trait Stepper: Send {
     fn name(&self) -> &'static str;
     /// Forget step history after a discontinuity (event, sample hit); the next step
     /// starts afresh from the state the caller passes.
     fn reset(&mut self);
-    /// Tells the solver that the states fall into `groups` (a partition of the state
-    /// indices) whose derivatives never depend on another group's states. Solvers that
-    /// use a Jacobian exploit it; the others ignore it. An invalid partition is ignored.
-    fn set_independent_groups(&mut self, _groups: &[Vec<usize>]) {}
+    /// Tells the solver the structure of df/dx. Solvers that use a Jacobian exploit it;
+    /// the others ignore it. An inconsistent structure is ignored (dense Jacobian).
+    fn set_structure(&mut self, _structure: &JacobianStructure) {}
     /// Takes one accepted step from `t` (never beyond `t_stop`), updating `x` in place,
     /// and returns the new time. Errors: [`SimError::StepTooSmall`] naming the state
     /// (by index, as `"#i"`) with the largest error, or an error of the system.

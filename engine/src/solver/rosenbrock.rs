@@ -14,16 +14,16 @@
 //! Models are non-autonomous (inputs vary with time), so the stages include the
 //! `df/dt` term, by forward difference. The Jacobian is by forward differences,
 //! recomputed at every step; a rejected step is retried with a smaller step and the same
-//! Jacobian. When the model's states fall into groups that never affect each other
-//! ([`Stepper::set_independent_groups`]), the Jacobian is block diagonal: one model
-//! evaluation perturbs one state of every group at once, and each group has its own
-//! dense LU, so independent subsystems cost linearly in their number.
+//! Jacobian. Given the model's structure ([`Stepper::set_structure`]), one model
+//! evaluation perturbs every state of a colour (states no derivative depends on two of),
+//! and each independent group of states has its own dense LU, so independent subsystems
+//! cost linearly in their number. Without it the Jacobian is dense, column by column.
 
 use super::control::{
     add_comb, clip_step, initial_step, lin_comb, step_too_small, Controller, Norm, Settings,
 };
 use super::dense::{lu_factor, lu_solve};
-use super::{OdeSystem, Stepper, Tolerances};
+use super::{JacobianStructure, OdeSystem, Stepper, Tolerances};
 use crate::error::SimError;
 
 const GAMMA: f64 = 0.25;
@@ -127,6 +127,12 @@ pub struct Rosenbrock {
     groups: Vec<Group>,
     /// Perturbation of each state in the Jacobian.
     delta: Vec<f64>,
+    /// States perturbed together, one model evaluation each.
+    colours: Vec<Vec<usize>>,
+    /// `rows[j]`: the derivatives that can depend on state `j`.
+    rows: Vec<Vec<usize>>,
+    /// Each state's group and its index in it.
+    local: Vec<(usize, usize)>,
     /// f at the step start.
     f0: Vec<f64>,
     /// df/dt at the step start.
@@ -149,6 +155,9 @@ impl Rosenbrock {
             set: Settings::new(&tol, n),
             groups: vec![Group::new((0..n).collect())],
             delta: vec![0.0; n],
+            colours: (0..n).map(|j| vec![j]).collect(),
+            rows: vec![(0..n).collect(); n],
+            local: (0..n).map(|i| (0, i)).collect(),
             f0: vec![0.0; n],
             dfdt: vec![0.0; n],
             k: std::array::from_fn(|_| vec![0.0; n]),
@@ -159,9 +168,8 @@ impl Rosenbrock {
         }
     }
 
-    /// Forward-difference Jacobian and df/dt at `(t, x)`, where f is `f0`: evaluation `c`
-    /// perturbs the `c`-th state of every group. The time perturbation stays before
-    /// `t_stop` (a breakpoint may lie there).
+    /// Forward-difference Jacobian and df/dt at `(t, x)`, where f is `f0`: one evaluation
+    /// per colour. The time perturbation stays before `t_stop` (a breakpoint may lie there).
     fn jacobian(
         &mut self,
         sys: &mut dyn OdeSystem,
@@ -171,15 +179,8 @@ impl Rosenbrock {
     ) -> Result<(), SimError> {
         let sqrt_eps = f64::EPSILON.sqrt();
         self.y.copy_from_slice(x);
-        let widest = self
-            .groups
-            .iter()
-            .map(|g| g.states.len())
-            .max()
-            .unwrap_or(0);
-        for c in 0..widest {
-            for g in self.groups.iter().filter(|g| g.states.len() > c) {
-                let j = g.states[c];
+        for colour in &self.colours {
+            for &j in colour {
                 let mut typical = self.set.atol[j] / self.set.rtol;
                 if !(typical.is_finite() && typical > 0.0) {
                     typical = 1.0;
@@ -188,10 +189,12 @@ impl Rosenbrock {
                 self.delta[j] = self.y[j] - x[j];
             }
             sys.rhs(t, &self.y, &mut self.fy)?;
-            for g in self.groups.iter_mut().filter(|g| g.states.len() > c) {
-                let (m, j) = (g.states.len(), g.states[c]);
-                for (r, &i) in g.states.iter().enumerate() {
-                    g.jac[r * m + c] = (self.fy[i] - self.f0[i]) / self.delta[j];
+            for &j in colour {
+                let (g, c) = self.local[j];
+                let group = &mut self.groups[g];
+                let m = group.states.len();
+                for &i in &self.rows[j] {
+                    group.jac[self.local[i].1 * m + c] = (self.fy[i] - self.f0[i]) / self.delta[j];
                 }
                 self.y[j] = x[j];
             }
@@ -311,18 +314,31 @@ impl Stepper for Rosenbrock {
         true
     }
 
-    fn set_independent_groups(&mut self, groups: &[Vec<usize>]) {
+    fn set_structure(&mut self, structure: &JacobianStructure) {
         let n = self.delta.len();
-        let covered: usize = groups.iter().map(Vec::len).sum();
-        let mut seen = vec![false; n];
-        let valid = covered == n
-            && groups
-                .iter()
-                .flatten()
-                .all(|&i| i < n && !std::mem::replace(&mut seen[i], true));
-        if valid && !groups.is_empty() {
-            self.groups = groups.iter().cloned().map(Group::new).collect();
+        let mut local = vec![(usize::MAX, 0); n];
+        for (g, states) in structure.groups.iter().enumerate() {
+            for (r, &i) in states.iter().enumerate() {
+                if i >= n || local[i].0 != usize::MAX {
+                    return;
+                }
+                local[i] = (g, r);
+            }
         }
+        let consistent = structure.rows.len() == n
+            && local.iter().all(|l| l.0 != usize::MAX)
+            && structure
+                .rows
+                .iter()
+                .enumerate()
+                .all(|(j, rows)| rows.iter().all(|&i| i < n && local[i].0 == local[j].0));
+        if !consistent {
+            return;
+        }
+        self.groups = structure.groups.iter().cloned().map(Group::new).collect();
+        self.colours = structure.colours();
+        self.rows = structure.rows.clone();
+        self.local = local;
     }
 }
 
