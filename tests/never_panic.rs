@@ -1,7 +1,7 @@
 //! Property tests: the RON loader, the expression evaluator, the compiler, a short
 //! simulation and the CSV reader answer every input with a value or an error, never a
 //! panic. Inputs are random bytes and random edits of the real models and bench-style
-//! CSV files. A longer run: `PROPTEST_CASES=20000 cargo test --release --test
+//! CSV files. A longer run: `PROPTEST_CASES=100000 cargo test --test
 //! never_panic` (CI runs the default 256 cases per property).
 
 mod common;
