@@ -5,9 +5,11 @@
 //! 1. ddv_actuator, RK4 at 12 kHz over the 8 s large sweep: engine against a
 //!    hand-written implementation of the same equations (below, bench code only).
 //! 2. The same model with the default stiff solver over the six reference experiments.
-//! 3. Scaling: one model holding N independent actuators (N = 1, 10, 100).
-//! 4. Compiling a 10 000-block model.
-//! 5. diagnose on a reference case (when ../shared is present), 1 and 2 threads.
+//! 3. The Di Rito tandem actuator, Model 5 (all effects), RK4 at 12 kHz.
+//! 4. Hopsan's Position Servo: time to reach the accuracy of Hopsan's 1e-4 s run.
+//! 5. Scaling: one model holding N independent actuators (N = 1, 10, 100), and
+//!    compiling a 10 000-block model.
+//! 6. diagnose on a reference case (when ../shared is present), 1 and 2 threads.
 
 use servoscope_engine::diagram::{BlockDef, Diagram, Wire};
 use servoscope_engine::experiment::{run_compiled, Experiment, Model};
@@ -304,7 +306,7 @@ fn many(n: usize) -> Model {
 
 fn bench_scaling() {
     let reg = servoscope_blocks::registry();
-    println!("3. scaling: one model of N independent actuators, stiff solver, 0.2 s step");
+    println!("5a. scaling: one model of N independent actuators, stiff solver, 0.2 s step");
     let mut per1 = 0.0;
     for n in [1usize, 10, 100] {
         let m = many(n);
@@ -331,7 +333,7 @@ fn bench_scaling() {
         assert!(c.blocks().len() >= 10_000);
     });
     println!(
-        "4. compiling a 10 000-block model: {:.3} s (target < 1 s)",
+        "5b. compiling a 10 000-block model: {:.3} s (target < 1 s)",
         t
     );
 }
@@ -342,7 +344,7 @@ fn bench_diagnose() {
         "/../shared/cases/p5_overlap"
     ));
     if !dir.exists() {
-        println!("5. diagnose: skipped ({} absent)", dir.display());
+        println!("6. diagnose: skipped ({} absent)", dir.display());
         return;
     }
     let model = ddv();
@@ -373,7 +375,7 @@ fn bench_diagnose() {
     };
     let (t2, v2) = run(2);
     let (t1, v1) = run(1);
-    println!("5. diagnose p5_overlap, whole catalog: 2 threads {t2:.1} s (target < 60 s), 1 thread {t1:.1} s: speed-up {:.2}; verdicts {v2} / {v1}", t1 / t2);
+    println!("6. diagnose p5_overlap, whole catalog: 2 threads {t2:.1} s (target < 60 s), 1 thread {t1:.1} s: speed-up {:.2}; verdicts {v2} / {v1}", t1 / t2);
 }
 
 fn main() {
