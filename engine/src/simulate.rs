@@ -440,7 +440,6 @@ pub fn simulate(
     Ok(trace)
 }
 
-/// Replaces the solver's `#i` state index by the state's name.
 /// The most output samples a run records (8 bytes each per channel).
 const MAX_OUTPUT_SAMPLES: f64 = 5e7;
 
@@ -467,6 +466,7 @@ fn chattering(model: &Compiled, g0: &[f64], g1: &[f64], t: f64) -> SimError {
     }
 }
 
+/// Replaces the solver's `#i` state index by the state's name.
 fn name_state(e: SimError, model: &Compiled) -> Error {
     match e {
         SimError::StepTooSmall { t, h, state } => {

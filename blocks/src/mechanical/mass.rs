@@ -66,9 +66,9 @@ const CONTACT_TOL: f64 = 1e-10;
 ///   (bristle state `z`).
 ///
 /// End stops on the rod (`x_min`, `x_max`; `|value| >= 1e30` = none): zero crossing
-/// `x_max + 1e-10 m - x` (resp. `x - x_min + 1e-10 m`) locates the impact; there `x` is clamped, `v = 0`, and
-/// if the net rod force pushes into the stop the rod is held (discrete mode) with
-/// `dx/dt = dv/dt = 0`. While held, the zero crossing is the net force itself; when it
+/// `x_max + 1e-10 m - x` (resp. `x - x_min + 1e-10 m`) locates the impact; there `x` is
+/// clamped, `v = 0`, and if the net rod force pushes into the stop the rod is held
+/// (discrete mode) with `dx/dt = dv/dt = 0`. While held, the zero crossing is the net force itself; when it
 /// reverses the rod is released. No chattering: the held rod has no dynamics.
 ///
 /// Ports: inputs `f` [N] (actuator force on the rod), `f_ext` [N] (external load, +x),
@@ -385,8 +385,8 @@ mod tests {
         use servoscope_engine::experiment::Model;
         use servoscope_engine::expr::Scope;
         use servoscope_engine::{load::parse_diagram, simulate, Inputs, RunSpec, Series};
-        // At rest on x_min = 0 while f = -sin(2 pi t) pushes into the stop, then
-        // free: x = (t - 0.5)/(2 pi m) - sin(2 pi t)... integrated from the release.
+        // At rest on x_min = 0 while f = -sin(2 pi t) pushes into the stop (t < 0.5 s),
+        // then pulled away: with m = 1 kg and s = t - 0.5, x = s/tau - sin(tau s)/tau^2.
         let text = r#"(
             inports: [(name: "f", quantity: force)],
             blocks: {
@@ -415,8 +415,6 @@ mod tests {
         let tr = simulate(&mut c, &sim, &mut inputs, &spec, &mut |_| true).unwrap();
         let x = tr.channel("x").unwrap();
         for (t, x) in tr.time.iter().zip(x) {
-            // Released at 0.5 s: x = (s/tau + sin(tau s)/tau^2) with s = t - 0.5,
-            // from a = sin(tau s) (one kg, the force pulls away).
             let s = (t - 0.5).max(0.0);
             let want = s / tau - (tau * s).sin() / (tau * tau);
             assert!((x - want).abs() < 1e-6, "t {t}: x {x} vs {want}");
