@@ -68,8 +68,9 @@ const CONTACT_TOL: f64 = 1e-10;
 /// End stops on the rod (`x_min`, `x_max`; `|value| >= 1e30` = none): zero crossing
 /// `x_max + 1e-10 m - x` (resp. `x - x_min + 1e-10 m`) locates the impact; there `x` is
 /// clamped, `v = 0`, and if the net rod force pushes into the stop the rod is held
-/// (discrete mode) with `dx/dt = dv/dt = 0`. While held, the zero crossing is the net force itself; when it
-/// reverses the rod is released. No chattering: the held rod has no dynamics.
+/// (discrete mode) with `dx/dt = dv/dt = 0`. While held, the zero crossing is the net
+/// force itself; when it reverses the rod is released. No chattering: the held rod has
+/// no dynamics.
 ///
 /// Ports: inputs `f` [N] (actuator force on the rod), `f_ext` [N] (external load, +x),
 /// both lagged; outputs `x` [m], `v` [m/s] of the rod. States `x`, `v` (+ `x_load`,
