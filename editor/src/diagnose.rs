@@ -6,7 +6,7 @@ use egui::Ui;
 use egui_plot::{Bar, BarChart, Plot};
 use servoscope_engine::analysis::{self, DiagnoseOptions};
 use servoscope_engine::diagram::Diagram;
-use servoscope_engine::experiment::{Experiment, Model};
+use servoscope_engine::experiment::{data_key, Experiment, Model};
 use std::sync::mpsc::{channel, Receiver, TryRecvError};
 use std::sync::{Arc, Mutex};
 
@@ -61,12 +61,14 @@ impl Diagnoser for Engine {
             progress,
         )
         .map_err(|e| e.to_string())?;
-        Ok(from_engine(&d))
+        Ok(from_engine(&d, &data_key(experiments)))
     }
 }
 
-/// The ladder (baseline, calibrated, best effect) and the effects to try.
-pub fn from_engine(d: &analysis::Diagnosis) -> Diagnosis {
+/// The ladder (baseline, calibrated, best effect) and the effects to try; each proposed
+/// diagram records its version and error on `data` (the experiments) in its history,
+/// as the command line's `fit` and `apply` do.
+pub fn from_engine(d: &analysis::Diagnosis, data: &str) -> Diagnosis {
     let mut ladder = vec![
         ("baseline".to_string(), d.baseline.error),
         ("calibrated".to_string(), d.calibrated.error),
@@ -74,10 +76,16 @@ pub fn from_engine(d: &analysis::Diagnosis) -> Diagnosis {
     if let Some(best) = d.best() {
         ladder.push((format!("+ {} on {}", best.effect, best.block), best.error));
     }
+    let baseline = ("baseline", 100.0 * d.baseline.error);
+    let versioned = |diagram: &Diagram, label: &str, error: f64| {
+        let mut diagram = diagram.clone();
+        diagram.record_version(data, baseline, (label, 100.0 * error));
+        diagram
+    };
     let mut effects = vec![Effect {
         label: "calibrated parameters".into(),
         summary: format!("error {:.3} %", 100.0 * d.calibrated.error),
-        diagram: d.calibrated_diagram.clone(),
+        diagram: versioned(&d.calibrated_diagram, "calibrated", d.calibrated.error),
     }];
     effects.extend(d.candidates.iter().take(5).map(|c| Effect {
         label: format!(
@@ -87,7 +95,11 @@ pub fn from_engine(d: &analysis::Diagnosis) -> Diagnosis {
             if c.significant { " (significant)" } else { "" }
         ),
         summary: format!("error {:.3} %; {}", 100.0 * c.error, c.evidence),
-        diagram: c.diagram.clone(),
+        diagram: versioned(
+            &c.diagram,
+            &format!("+{} on {}", c.effect, c.block),
+            c.error,
+        ),
     }));
     Diagnosis { ladder, effects }
 }
@@ -252,5 +264,10 @@ mod tests {
             panic!("k not a number")
         };
         assert!((k - 2.0).abs() < 0.01, "k = {k}");
+        // The calibrated model carries its history on this data.
+        let history = d.effects[0].diagram.ladder("bench");
+        let labels: Vec<&str> = history.iter().map(|(l, _)| l.as_str()).collect();
+        assert_eq!(labels, ["baseline", "calibrated"]);
+        assert!(history[1].1 < 0.1 * history[0].1, "{history:?}");
     }
 }
