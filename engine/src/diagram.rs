@@ -205,6 +205,16 @@ impl Diagram {
         }
     }
 
+    /// The names of the root inports, in order.
+    pub fn inport_names(&self) -> Vec<String> {
+        self.inports.iter().map(|i| i.name.clone()).collect()
+    }
+
+    /// The names of the root outports (the compared channels), in order.
+    pub fn outport_names(&self) -> Vec<String> {
+        self.outports.iter().map(|o| o.name.clone()).collect()
+    }
+
     /// Appends a version, measured on `data`; the first one on that data is preceded by
     /// `before` (the model it started from), so each data set's ladder starts at a
     /// baseline.

@@ -14,12 +14,7 @@ pub fn compare(a: &CompareArgs) -> Result<()> {
     let sets = overrides(&a.sim.set)?;
     let cmp = compare_all(&model, &registry(), &sets, &exps, &settings(&model, &a.sim))?;
     print_comparison(&cmp);
-    let inports: Vec<String> = model
-        .diagram
-        .inports
-        .iter()
-        .map(|i| i.name.clone())
-        .collect();
+    let inports = model.diagram.inport_names();
     print_residual_tests(&cmp, &exps, &inports);
     let regions = super::report::regions(&cmp, &exps, &inports);
     super::report::print_regions(&regions);

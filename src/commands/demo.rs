@@ -78,12 +78,7 @@ pub fn demo(out: &Path) -> Result<()> {
     println!("\n2. Compare the model with the measurements:");
     let before = compare(&model, &reg, &Scope::new(), &exps, &sim)?;
     print_comparison(&before);
-    let inports: Vec<String> = model
-        .diagram
-        .inports
-        .iter()
-        .map(|i| i.name.clone())
-        .collect();
+    let inports = model.diagram.inport_names();
     super::report::print_regions(&super::report::regions(&before, &exps, &inports));
 
     println!("\n3. Diagnose: calibrate, then try every effect of the catalog:");

@@ -76,12 +76,7 @@ pub fn diagnose(a: &DiagnoseArgs) -> Result<()> {
         write_json(p, &diagnosis_json(&d))?;
     }
     if let Some(dir) = &a.report {
-        let inports: Vec<String> = model
-            .diagram
-            .inports
-            .iter()
-            .map(|i| i.name.clone())
-            .collect();
+        let inports = model.diagram.inport_names();
         let regions = d
             .calibrated
             .comparison
@@ -215,12 +210,7 @@ pub fn apply(a: &ApplyArgs) -> Result<()> {
     require_data(&exps, "apply")?;
     let sim = settings(&model, &a.sim);
     let reg = registry();
-    let channels: Vec<String> = model
-        .diagram
-        .outports
-        .iter()
-        .map(|o| o.name.clone())
-        .collect();
+    let channels = model.diagram.outport_names();
     let noise = noise_map(&exps, &channels);
     let before =
         servoscope_engine::analysis::compare(&model, &reg, &Default::default(), &exps, &sim)?;

@@ -30,12 +30,7 @@ pub fn fit(a: &FitArgs) -> Result<()> {
     let reg = registry();
     let scope = model.parameters(&base)?;
     let start: Vec<f64> = params.iter().map(|p| scope[&p.name]).collect();
-    let channels: Vec<String> = model
-        .diagram
-        .outports
-        .iter()
-        .map(|o| o.name.clone())
-        .collect();
+    let channels = model.diagram.outport_names();
     let obj = Objective {
         model: &model,
         registry: &reg,

@@ -186,12 +186,7 @@ pub fn diagnose(
     if exps.is_empty() {
         return Err(Error::Usage("diagnose needs measurements".into()));
     }
-    let channels: Vec<String> = model
-        .diagram
-        .outports
-        .iter()
-        .map(|o| o.name.clone())
-        .collect();
+    let channels = model.diagram.outport_names();
     let noise = noise_map(exps, &channels);
     let n_params_base = uncertain_params(model, None)?.len();
     progress("baseline");
