@@ -63,22 +63,15 @@ impl Frf {
     /// says nothing.
     pub fn gate(&self, min_coherence: f64) -> Frf {
         let trusted = self.averages == 0 || self.averages >= MIN_AVERAGES;
-        let keep: Vec<usize> = (0..self.len())
-            .filter(|&k| trusted && self.coherence[k] >= min_coherence)
-            .collect();
-        Frf {
-            freq: keep.iter().map(|&k| self.freq[k]).collect(),
-            mag: keep.iter().map(|&k| self.mag[k]).collect(),
-            phase: keep.iter().map(|&k| self.phase[k]).collect(),
-            coherence: keep.iter().map(|&k| self.coherence[k]).collect(),
-            averages: self.averages,
-        }
+        self.select(|k| trusted && self.coherence[k] >= min_coherence)
     }
     /// The bins with `f_lo <= f <= f_hi`.
     pub fn band(&self, f_lo: f64, f_hi: f64) -> Frf {
-        let keep: Vec<usize> = (0..self.len())
-            .filter(|&k| self.freq[k] >= f_lo && self.freq[k] <= f_hi)
-            .collect();
+        self.select(|k| self.freq[k] >= f_lo && self.freq[k] <= f_hi)
+    }
+    /// The bins `k` for which `keep(k)` holds.
+    fn select(&self, keep: impl Fn(usize) -> bool) -> Frf {
+        let keep: Vec<usize> = (0..self.len()).filter(|&k| keep(k)).collect();
         Frf {
             freq: keep.iter().map(|&k| self.freq[k]).collect(),
             mag: keep.iter().map(|&k| self.mag[k]).collect(),

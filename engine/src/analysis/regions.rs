@@ -464,17 +464,7 @@ fn band_regions(
         })
         .collect();
     let mut out = Vec::new();
-    let mut b = 0;
-    while b < nbands {
-        if !flagged[b] {
-            b += 1;
-            continue;
-        }
-        let s = b;
-        while b < nbands && flagged[b] {
-            b += 1;
-        }
-        let (lo, hi) = (s, b); // bands lo..hi
+    for (lo, hi) in flagged_runs(&flagged) {
         let (r_in, e_in, _) = rel(&|x| x >= lo && x < hi);
         let (_, e_out, _) = rel(&|x| x < lo || x >= hi);
         let ratio = r_in / r_all;
@@ -543,16 +533,7 @@ fn time_regions(
         *f = split(e, &mask, noise_of(opts, ch), opts).is_some();
     }
     let mut out = Vec::new();
-    let mut i = 0;
-    while i < nwin {
-        if !flagged[i] {
-            i += 1;
-            continue;
-        }
-        let s = i;
-        while i < nwin && flagged[i] {
-            i += 1;
-        }
+    for (s, i) in flagged_runs(&flagged) {
         let (k0, k1) = (s * w, if i == nwin { n } else { i * w });
         let mask: Vec<bool> = (0..n).map(|k| k >= k0 && k < k1).collect();
         if let Some(sp) = split(e, &mask, noise_of(opts, ch), opts) {
@@ -581,6 +562,24 @@ fn time_regions(
     out.sort_by(|a, b| b.ratio.total_cmp(&a.ratio));
     out.truncate(3);
     out
+}
+
+/// The runs of consecutive `true`s in `flagged`, as `lo..hi` index ranges.
+fn flagged_runs(flagged: &[bool]) -> Vec<(usize, usize)> {
+    let mut runs = Vec::new();
+    let mut i = 0;
+    while i < flagged.len() {
+        if !flagged[i] {
+            i += 1;
+            continue;
+        }
+        let lo = i;
+        while i < flagged.len() && flagged[i] {
+            i += 1;
+        }
+        runs.push((lo, i));
+    }
+    runs
 }
 
 /// The regions of one experiment where the residual concentrates, ranked by ratio.
@@ -779,6 +778,13 @@ pub(crate) mod tests {
             simulated: vec![xs, ps],
         };
         (fit, vec![("x_cmd".into(), cmd)])
+    }
+
+    #[test]
+    fn flagged_runs_are_the_maximal_true_stretches() {
+        let f = [true, true, false, true, false, false, true];
+        assert_eq!(flagged_runs(&f), [(0, 2), (3, 4), (6, 7)]);
+        assert!(flagged_runs(&[false, false]).is_empty());
     }
 
     #[test]
