@@ -184,54 +184,50 @@ pub fn welcome(app: &mut App, ui: &mut Ui) {
     }
 }
 
+/// What a path prompt's buttons said this frame.
+enum PathAnswer {
+    Pending,
+    Cancel,
+    Accept,
+}
+
+/// A small window asking for a model path, with an `action` button and Cancel.
+fn path_prompt(ctx: &egui::Context, title: &str, action: &str, path: &mut String) -> PathAnswer {
+    let mut answer = PathAnswer::Pending;
+    egui::Window::new(title).collapsible(false).show(ctx, |ui| {
+        ui.add(
+            egui::TextEdit::singleline(path)
+                .hint_text("path/to/model.ron")
+                .desired_width(360.0),
+        );
+        ui.horizontal(|ui| {
+            if ui.button(action).clicked() {
+                answer = PathAnswer::Accept;
+            }
+            if ui.button("Cancel").clicked() {
+                answer = PathAnswer::Cancel;
+            }
+        });
+    });
+    answer
+}
+
 /// The small windows: open, save as, recovery offer.
 pub fn windows(app: &mut App, ctx: &egui::Context) {
     if let Some(mut path) = app.open_dialog.take() {
-        let mut keep = true;
-        egui::Window::new("Open model")
-            .collapsible(false)
-            .show(ctx, |ui| {
-                ui.add(
-                    egui::TextEdit::singleline(&mut path)
-                        .hint_text("path/to/model.ron")
-                        .desired_width(360.0),
-                );
-                ui.horizontal(|ui| {
-                    if ui.button("Open").clicked() {
-                        app.open_path(&PathBuf::from(path.trim()));
-                        keep = false;
-                    }
-                    if ui.button("Cancel").clicked() {
-                        keep = false;
-                    }
-                });
-            });
-        if keep {
-            app.open_dialog = Some(path);
+        match path_prompt(ctx, "Open model", "Open", &mut path) {
+            PathAnswer::Accept => app.open_path(&PathBuf::from(path.trim())),
+            PathAnswer::Cancel => {}
+            PathAnswer::Pending => app.open_dialog = Some(path),
         }
     }
     if let Some(mut path) = app.save_dialog.take() {
-        let mut keep = true;
-        egui::Window::new("Save model as")
-            .collapsible(false)
-            .show(ctx, |ui| {
-                ui.add(
-                    egui::TextEdit::singleline(&mut path)
-                        .hint_text("path/to/model.ron")
-                        .desired_width(360.0),
-                );
-                ui.horizontal(|ui| {
-                    if ui.button("Save").clicked() && !path.trim().is_empty() {
-                        app.save_as(&PathBuf::from(path.trim()));
-                        keep = false;
-                    }
-                    if ui.button("Cancel").clicked() {
-                        keep = false;
-                    }
-                });
-            });
-        if keep {
-            app.save_dialog = Some(path);
+        match path_prompt(ctx, "Save model as", "Save", &mut path) {
+            PathAnswer::Accept if !path.trim().is_empty() => {
+                app.save_as(&PathBuf::from(path.trim()))
+            }
+            PathAnswer::Cancel => {}
+            _ => app.save_dialog = Some(path),
         }
     }
     if !app.recoveries.is_empty() {
