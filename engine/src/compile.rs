@@ -4,7 +4,9 @@
 //! Every error names the file, the block path and the port.
 
 use crate::block::{Built, SampleTime};
-use crate::compiled::{AlgebraicLoop, BlockInfo, Compiled, OutSignal, RootInput, Slot, Step};
+use crate::compiled::{
+    AlgebraicLoop, BlockInfo, Compiled, Evaluated, OutSignal, RootInput, Slot, Step,
+};
 use crate::diagram::{Diagram, ParamValue, Parameter};
 use crate::error::{Error, Result};
 use crate::expr::{eval, Scope};
@@ -691,6 +693,11 @@ pub fn compile(
     for r in &fl.roots {
         signals[r.slot] = r.default;
     }
+    let blocks_where = |has: fn(&Slot) -> bool| -> Vec<usize> {
+        (0..slots.len()).filter(|&b| has(&slots[b])).collect()
+    };
+    let with_states = blocks_where(|s| !s.states.is_empty());
+    let with_crossings = blocks_where(|s| !s.crossings.is_empty());
     Ok(Compiled {
         blocks: fl.blocks.into_iter().map(|b| b.built.block).collect(),
         info,
@@ -713,6 +720,9 @@ pub fn compile(
         n_crossings: n_g,
         rates,
         every_step,
+        with_states,
+        with_crossings,
+        evaluated: Evaluated::with_capacity(n_x),
     })
 }
 

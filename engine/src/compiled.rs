@@ -130,15 +130,53 @@ pub struct Compiled {
     /// Sample periods and the blocks at each, in evaluation order.
     pub(crate) rates: Vec<(f64, Vec<usize>)>,
     pub(crate) every_step: Vec<usize>,
+    /// Blocks with continuous states, and blocks with event functions.
+    pub(crate) with_states: Vec<usize>,
+    pub(crate) with_crossings: Vec<usize>,
+    /// The (t, x) the signals were last evaluated at, while nothing else changed since
+    /// (inputs, discrete states): solvers and the driver ask for the same point often
+    /// (event functions, recorded outputs, a step's first stage).
+    pub(crate) evaluated: Evaluated,
+}
+
+/// The point of the last complete output evaluation (its buffer is kept: evaluating
+/// allocates nothing).
+pub(crate) struct Evaluated {
+    valid: bool,
+    t: f64,
+    x: Vec<f64>,
+}
+
+impl Evaluated {
+    pub(crate) fn with_capacity(n: usize) -> Self {
+        Evaluated {
+            valid: false,
+            t: 0.0,
+            x: Vec::with_capacity(n),
+        }
+    }
+    /// Same point, bit for bit (a block may tell -0.0 from 0.0).
+    #[inline]
+    fn is(&self, t: f64, x: &[f64]) -> bool {
+        self.valid
+            && self.t.to_bits() == t.to_bits()
+            && self.x.len() == x.len()
+            && self
+                .x
+                .iter()
+                .zip(x)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+    }
 }
 
 /// Copies a block's inputs from the signal buffer into `scratch`; returns them.
 #[inline]
 fn gather<'a>(s: &Slot, input_map: &[usize], signals: &[f64], scratch: &'a mut [f64]) -> &'a [f64] {
-    for (k, &src) in input_map[s.inputs.clone()].iter().enumerate() {
-        scratch[k] = signals[src];
+    let u = &mut scratch[..s.inputs.len()];
+    for (dst, &src) in u.iter_mut().zip(&input_map[s.inputs.clone()]) {
+        *dst = signals[src];
     }
-    &scratch[..s.inputs.len()]
+    u
 }
 
 /// Evaluates one block's outputs into the signal buffer.
@@ -231,11 +269,29 @@ impl Compiled {
     #[inline]
     pub fn set_input(&mut self, k: usize, value: f64) {
         let slot = self.inputs[k].slot;
-        self.signals[slot] = value;
+        if self.signals[slot].to_bits() != value.to_bits() {
+            self.signals[slot] = value;
+            self.evaluated.valid = false;
+        }
     }
 
-    /// Evaluates every output at (t, x), solving the algebraic loops.
+    /// Evaluates every output at (t, x), solving the algebraic loops. Nothing is done
+    /// when the signals already hold that point.
     pub fn eval_outputs(&mut self, t: f64, x: &[f64]) -> Result<(), SimError> {
+        if self.evaluated.is(t, x) {
+            return Ok(());
+        }
+        self.evaluated.valid = false;
+        self.eval_schedule(t, x)?;
+        let e = &mut self.evaluated;
+        e.t = t;
+        e.x.clear();
+        e.x.extend_from_slice(x);
+        e.valid = true;
+        Ok(())
+    }
+
+    fn eval_schedule(&mut self, t: f64, x: &[f64]) -> Result<(), SimError> {
         for i in 0..self.schedule.len() {
             match self.schedule[i] {
                 Step::Block(b) => eval_block(
@@ -258,11 +314,8 @@ impl Compiled {
     /// dx = f(t, x): outputs, then every block's derivatives.
     pub fn derivatives(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), SimError> {
         self.eval_outputs(t, x)?;
-        for b in 0..self.blocks.len() {
+        for &b in &self.with_states {
             let s = &self.slots[b];
-            if s.states.is_empty() {
-                continue;
-            }
             let io = Io {
                 t,
                 u: gather(s, &self.input_map, &self.signals, &mut self.scratch_u),
@@ -468,11 +521,8 @@ impl Compiled {
 
     /// Evaluates the event functions at (t, x) into `g` (outputs must be current).
     pub fn zero_crossings(&mut self, t: f64, x: &[f64], g: &mut [f64]) {
-        for b in 0..self.blocks.len() {
+        for &b in &self.with_crossings {
             let s = &self.slots[b];
-            if s.crossings.is_empty() {
-                continue;
-            }
             let io = Io {
                 t,
                 u: gather(s, &self.input_map, &self.signals, &mut self.scratch_u),
@@ -490,6 +540,7 @@ impl Compiled {
         x: &mut [f64],
         f: impl FnOnce(&mut dyn Block, f64, &[f64], &mut [f64], &mut [f64]),
     ) {
+        self.evaluated.valid = false;
         let s = &self.slots[b];
         let u = gather(s, &self.input_map, &self.signals, &mut self.scratch_u);
         f(

@@ -13,16 +13,32 @@ pub struct Series {
     pub t: Vec<f64>,
     pub v: Vec<f64>,
     cursor: usize,
+    /// The last look-up (solvers ask for the same time several times per step).
+    last: (f64, f64),
 }
 
 impl Series {
     pub fn new(t: Vec<f64>, v: Vec<f64>) -> Self {
         assert_eq!(t.len(), v.len(), "series time and values differ in length");
-        Series { t, v, cursor: 0 }
+        Series {
+            t,
+            v,
+            cursor: 0,
+            last: (f64::NAN, 0.0),
+        }
     }
     /// Value at `time` (the cursor makes nearby successive look-ups O(1)).
     #[inline]
     pub fn at(&mut self, time: f64) -> f64 {
+        if time == self.last.0 {
+            return self.last.1;
+        }
+        let v = self.interpolate(time);
+        self.last = (time, v);
+        v
+    }
+
+    fn interpolate(&mut self, time: f64) -> f64 {
         let n = self.t.len();
         if n == 0 {
             return 0.0;
@@ -277,6 +293,8 @@ pub fn simulate(
     // interpolation of the states between accepted steps.
     let interpolate = stepper.adaptive();
     let mut f_valid = false;
+    // g1 holds the event functions at the current (t, x), nothing changed since.
+    let mut g1_is_now = false;
 
     let mut x = model.initial_state();
     let mut t = spec.t_start;
@@ -310,8 +328,12 @@ pub fn simulate(
             f_valid = false;
         }
         if n_g > 0 {
-            sys.outputs_at(t, &x)?;
-            sys.model.zero_crossings(t, &x, &mut g0);
+            if g1_is_now && !any_hit {
+                std::mem::swap(&mut g0, &mut g1);
+            } else {
+                sys.outputs_at(t, &x)?;
+                sys.model.zero_crossings(t, &x, &mut g0);
+            }
         }
         // Record outputs due now.
         while oi < out_times.len() && out_times[oi] <= t + 1e-12 * t.abs().max(1.0) {
@@ -427,10 +449,12 @@ pub fn simulate(
             std::mem::swap(&mut f0, &mut f1);
             f_valid = interpolate;
         }
+        g1_is_now = !crossed;
         if every_step {
             sys.outputs_at(t, &x)?;
             sys.model.step_accepted(t, &mut x);
             f_valid = false;
+            g1_is_now = false;
         }
     }
     progress(1.0);
