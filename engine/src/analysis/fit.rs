@@ -254,6 +254,13 @@ impl Objective<'_> {
     }
 }
 
+/// A restart of [`fit_global`] must bring chi-square below this fraction of the local
+/// fit's.
+const RESTART_GAIN: f64 = 0.5;
+
+/// The largest finite-difference step (normalised coordinates) of [`fit`].
+const MAX_FD_STEP: f64 = 1e-2;
+
 fn chi2(r: &[f64]) -> f64 {
     r.iter().map(|v| v * v).sum()
 }
@@ -291,6 +298,10 @@ pub fn fit(
     let mut iterations = 0;
     let mut jac: Vec<Vec<f64>> = Vec::new();
     let mut since_fd = usize::MAX;
+    // Finite-difference step in normalised coordinates. It grows tenfold (to at most
+    // 1e-2) when a fresh Jacobian gives no descent: on a rough objective (stick-slip
+    // friction, adaptive-step solver noise) a small step sees only the roughness.
+    let mut fd_step = 1e-4;
     'iterations: for it in 0..opts.max_iterations {
         iterations = it + 1;
         progress(it, cost);
@@ -298,7 +309,13 @@ pub fn fit(
             // Forward-difference Jacobian, one perturbed parameter set per column.
             let h: Vec<f64> = z
                 .iter()
-                .map(|zi| if *zi > 0.999 { -1e-4 } else { 1e-4 })
+                .map(|zi| {
+                    if *zi > 1.0 - 10.0 * fd_step {
+                        -fd_step
+                    } else {
+                        fd_step
+                    }
+                })
                 .collect();
             let sets: Vec<Vec<f64>> = (0..p)
                 .map(|j| {
@@ -372,7 +389,13 @@ pub fn fit(
             }
         }
         if !improved && fresh {
-            break;
+            if fd_step >= MAX_FD_STEP {
+                break;
+            }
+            fd_step *= 10.0;
+            since_fd = usize::MAX;
+            lambda = 1e-3;
+            continue;
         }
         if !improved {
             // the updated Jacobian misled the step: refresh it and undo the damping
@@ -397,8 +420,11 @@ pub fn fit(
 
 /// Levenberg-Marquardt with a global fallback: when the local fit ends far above the
 /// noise (chi-square per residual above 2), it restarts from the best of a one-at-a-time
-/// design over the bounds (each parameter at 20 % and 80 % of its range) and keeps the
-/// better answer.
+/// design over the bounds (each parameter at 20 % and 80 % of its range). The restart
+/// is kept only when it at least halves chi-square: that is an escape from a local
+/// minimum. A smaller gain is another compromise of a model that misfits (real data),
+/// often bought by moving a parameter the data hardly determine to a design value, and
+/// the answer nearer the start (the engineer's values) predicts other data better.
 pub fn fit_global(
     obj: &Objective,
     params: &[FitParam],
@@ -424,17 +450,20 @@ pub fn fit_global(
         .enumerate()
         .filter_map(|(i, r)| r.as_ref().map(|r| (i, chi2(r))))
         .min_by(|a, b| a.1.total_cmp(&b.1));
+    let mut local = local;
+    local.simulations += designs.len() * obj.exps.len();
     let Some((i, c)) = best else { return Ok(local) };
     if c >= local.chi2_after {
         return Ok(local);
     }
     let mut again = fit(obj, params, &designs[i], opts, progress)?;
-    if again.chi2_after < local.chi2_after {
+    if again.chi2_after < RESTART_GAIN * local.chi2_after {
         again.initial = start.to_vec();
         again.chi2_before = local.chi2_before;
-        again.simulations += local.simulations + designs.len() * obj.exps.len();
+        again.simulations += local.simulations;
         Ok(again)
     } else {
+        local.simulations += again.simulations;
         Ok(local)
     }
 }
