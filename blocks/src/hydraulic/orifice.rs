@@ -25,27 +25,90 @@ pub fn turbulent_flow(k: f64, dp: f64, dp_tr: f64) -> f64 {
 /// parameter, `f(u) = u^2 - a tanh(u) = 0` with `a = c_re |Q_T| / Re_t`, and
 /// `|Q| = u^2 Re_t / c_re`. Its limits are closed forms: `u = a - a^3/3` (laminar,
 /// `a < 1e-5`) and `u = sqrt(a)` (turbulent, `tanh(sqrt a) = 1` in f64). Between them
-/// `f` is convex on `u > 0` with one positive root: one fixed-point step from
-/// `min(sqrt a, a)` lands within about 10 % above it, and Halley steps (cubic) finish in
-/// two or three iterations, kept inside the bracket `[0, u0]` (bisection otherwise).
-/// Relative accuracy about 1e-12. Returns the signed flow.
+/// `u(a)` is read from a table of the root and its slope, 128 nodes per octave of `a`,
+/// by cubic Hermite interpolation (continuous slope, relative accuracy about 1e-11;
+/// no exp per evaluation). Returns the signed flow.
 pub fn reynolds_flow(q_turb: f64, c_re: f64, re_t: f64) -> f64 {
     let qt = q_turb.abs();
     if qt == 0.0 || !qt.is_finite() {
         return if qt.is_finite() { 0.0 } else { q_turb };
     }
     let a = c_re * qt / re_t;
-    let u = if a < 1e-5 {
+    let u = if a < LAMINAR_A {
         a * (1.0 - a * a / 3.0)
     } else if a > TANH_ONE * TANH_ONE {
         a.sqrt()
     } else {
-        reynolds_root(a)
+        ReynoldsTable::get().root(a)
     };
     (u * u * (re_t / c_re)).min(qt).copysign(q_turb)
 }
 
-/// The positive root of `u^2 = a tanh(u)` for moderate `a` (see [`reynolds_flow`]).
+/// Below this `a` the laminar series of [`reynolds_flow`] is exact in f64.
+const LAMINAR_A: f64 = 1e-5;
+
+/// The root `u(a)` of `u^2 = a tanh(u)` and its slope `du/da` at nodes spaced evenly
+/// within each octave of `a` (the top mantissa bits of `a` index them).
+struct ReynoldsTable {
+    first_key: u64,
+    u: Vec<f64>,
+    slope: Vec<f64>,
+}
+
+impl ReynoldsTable {
+    /// Mantissa bits that index the nodes: 2^7 = 128 nodes per octave.
+    const BITS: u32 = 7;
+    const SHIFT: u32 = 52 - Self::BITS;
+
+    fn get() -> &'static ReynoldsTable {
+        static TABLE: std::sync::OnceLock<ReynoldsTable> = std::sync::OnceLock::new();
+        TABLE.get_or_init(Self::build)
+    }
+
+    fn node(key: u64) -> f64 {
+        f64::from_bits(key << Self::SHIFT)
+    }
+
+    fn build() -> ReynoldsTable {
+        let first_key = LAMINAR_A.to_bits() >> Self::SHIFT;
+        let last_key = (TANH_ONE * TANH_ONE).to_bits() >> Self::SHIFT;
+        let (mut u, mut slope) = (Vec::new(), Vec::new());
+        for key in first_key..=last_key + 1 {
+            let a = Self::node(key);
+            let r = reynolds_root(a);
+            let th = r.tanh();
+            // Implicit differentiation of u^2 = a tanh(u).
+            slope.push(th / (2.0 * r - a * (1.0 - th * th)));
+            u.push(r);
+        }
+        ReynoldsTable {
+            first_key,
+            u,
+            slope,
+        }
+    }
+
+    /// `u(a)` for `LAMINAR_A <= a <= TANH_ONE^2`.
+    #[inline]
+    fn root(&self, a: f64) -> f64 {
+        let key = a.to_bits() >> Self::SHIFT;
+        let i = ((key - self.first_key) as usize).min(self.u.len() - 2);
+        let (a0, a1) = (Self::node(key), Self::node(key + 1));
+        let h = a1 - a0;
+        let s = (a - a0) / h;
+        let (s2, s3) = (s * s, s * s * s);
+        (2.0 * s3 - 3.0 * s2 + 1.0) * self.u[i]
+            + (s3 - 2.0 * s2 + s) * h * self.slope[i]
+            + (3.0 * s2 - 2.0 * s3) * self.u[i + 1]
+            + (s3 - s2) * h * self.slope[i + 1]
+    }
+}
+
+/// The positive root of `u^2 = a tanh(u)` for moderate `a` (the nodes of
+/// [`ReynoldsTable`]): `f` is convex on `u > 0` with one positive root; one fixed-point
+/// step from `min(sqrt a, a)` lands within about 10 % above it, and Halley steps
+/// (cubic) finish in two or three iterations, kept inside the bracket `[0, u0]`
+/// (bisection otherwise). Relative accuracy about 1e-12.
 fn reynolds_root(a: f64) -> f64 {
     let (mut lo, mut hi) = (0.0_f64, a.sqrt().min(a));
     let mut u = (a * tanh_fast(hi)).sqrt();
@@ -340,7 +403,7 @@ mod tests {
             // reynolds_flow with c_re = re_t = 1 returns u^2 for Q_T = a.
             let got = reynolds_flow(a, 1.0, 1.0).sqrt();
             assert!(
-                (got - want).abs() <= 1e-12 * want,
+                (got - want).abs() <= 1e-11 * want,
                 "a = {a:e}: {got} vs {want}"
             );
         }
