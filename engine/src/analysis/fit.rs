@@ -256,7 +256,7 @@ impl Objective<'_> {
 
 /// A restart of [`fit_global`] must bring chi-square below this fraction of the local
 /// fit's.
-const RESTART_GAIN: f64 = 0.5;
+const RESTART_GAIN: f64 = 0.9;
 
 /// The largest finite-difference step (normalised coordinates) of [`fit`].
 const MAX_FD_STEP: f64 = 1e-2;
@@ -421,10 +421,10 @@ pub fn fit(
 /// Levenberg-Marquardt with a global fallback: when the local fit ends far above the
 /// noise (chi-square per residual above 2), it restarts from the best of a one-at-a-time
 /// design over the bounds (each parameter at 20 % and 80 % of its range). The restart
-/// is kept only when it at least halves chi-square: that is an escape from a local
-/// minimum. A smaller gain is another compromise of a model that misfits (real data),
-/// often bought by moving a parameter the data hardly determine to a design value, and
-/// the answer nearer the start (the engineer's values) predicts other data better.
+/// is kept only when it lowers chi-square by at least 10 %. A smaller gain is another
+/// compromise of a model that misfits (real data), often bought by moving a parameter
+/// the data hardly determine to a design value, and the answer nearer the start (the
+/// engineer's values) predicts other data better.
 pub fn fit_global(
     obj: &Objective,
     params: &[FitParam],
