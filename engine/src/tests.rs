@@ -621,3 +621,30 @@ fn subsystems_flatten_with_parameter_overrides() {
     .to_string();
     assert!(e.contains("nope.ron") && e.contains("not found"), "{e}");
 }
+
+#[test]
+fn outputs_are_evaluated_again_when_an_input_or_the_state_changes() {
+    // y = 2 u + x: the engine skips re-evaluating the point it already holds, and only that.
+    let mut m = model(
+        r#"(inports: [(name: "u", quantity: signal)], blocks: {"g": (kind: "gain", params: {"k": 2.0}),
+        "p": (kind: "integrator"), "s": (kind: "sub"), "n": (kind: "gain", params: {"k": -1.0})},
+        wires: [(from: "u", to: ["g.u", "p.u"]), (from: "g.y", to: ["s.a"]), (from: "p.y", to: ["n.u"]),
+            (from: "n.y", to: ["s.b"])],
+        outports: [(name: "y", from: "s.y")])"#,
+    )
+    .unwrap();
+    let y = |m: &Compiled| m.signal(m.outputs()[0].slot);
+    m.set_input(0, 1.0);
+    m.eval_outputs(0.0, &[0.5]).unwrap();
+    assert_eq!(y(&m), 2.5);
+    m.eval_outputs(0.0, &[0.5]).unwrap();
+    assert_eq!(y(&m), 2.5);
+    m.set_input(0, 3.0);
+    m.eval_outputs(0.0, &[0.5]).unwrap();
+    assert_eq!(y(&m), 6.5, "a new input value");
+    m.eval_outputs(0.0, &[-0.5]).unwrap();
+    assert_eq!(y(&m), 5.5, "a new state");
+    let mut dx = [0.0];
+    m.derivatives(0.0, &[-0.5], &mut dx).unwrap();
+    assert_eq!((y(&m), dx[0]), (5.5, 3.0));
+}
