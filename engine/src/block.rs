@@ -44,6 +44,9 @@ pub struct BlockSpec {
     /// An algebraic-constraint block: its outputs are unknowns that the engine solves
     /// so that its [`Block::residuals`] vanish (a massless node: `0 = sum Q`).
     pub constraint: bool,
+    /// Outputs that never change (no inputs, states or time dependence): evaluated
+    /// once when the model is compiled, not at every evaluation.
+    pub constant: bool,
 }
 
 impl Default for BlockSpec {
@@ -62,6 +65,7 @@ impl BlockSpec {
             zero_crossings: 0,
             sample_time: SampleTime::Continuous,
             constraint: false,
+            constant: false,
         }
     }
     /// An input with direct feedthrough to the outputs.
@@ -115,6 +119,12 @@ impl BlockSpec {
     }
     pub fn constraint(mut self) -> Self {
         self.constraint = true;
+        self
+    }
+    /// Declares the outputs constant (see [`BlockSpec::constant`]); ignored for a block
+    /// with inputs, states or a sample time.
+    pub fn constant(mut self) -> Self {
+        self.constant = true;
         self
     }
     pub fn input_index(&self, name: &str) -> Option<usize> {

@@ -596,13 +596,21 @@ pub fn compile(
     let mut sccs = tarjan_scc(&g);
     sccs.reverse();
     let mut schedule = Vec::new();
+    let mut constants = Vec::new();
     let mut loops = Vec::new();
     for scc in sccs {
         let members: Vec<usize> = scc.iter().map(|ni| g[*ni]).collect();
         let single = members.len() == 1;
         let b0 = members[0];
+        let spec = &fl.blocks[b0].built.spec;
+        let stateless = spec.states.is_empty() && spec.discrete_states == 0;
+        let continuous = spec.sample_time == SampleTime::Continuous;
+        if single && spec.constant && spec.inputs.is_empty() && stateless && continuous {
+            constants.push(b0);
+            continue;
+        }
         let self_loop = single && g.contains_edge(nodes[b0], nodes[b0]);
-        if single && !self_loop && !fl.blocks[b0].built.spec.constraint {
+        if single && !self_loop && !spec.constraint {
             schedule.push(Step::Block(b0));
             continue;
         }
@@ -627,17 +635,20 @@ pub fn compile(
     let mut rates: Vec<(f64, Vec<usize>)> = Vec::new();
     let mut every_step = Vec::new();
     let mut info = Vec::with_capacity(n);
-    let order: Vec<usize> = schedule
+    let order: Vec<usize> = constants
         .iter()
-        .flat_map(|s| match *s {
-            Step::Block(b) => vec![b],
-            Step::Loop(l) => loops[l]
-                .order
-                .iter()
-                .chain(&loops[l].torn)
-                .copied()
-                .collect(),
-        })
+        .copied()
+        .chain(schedule.iter().flat_map(|s| {
+            match *s {
+                Step::Block(b) => vec![b],
+                Step::Loop(l) => loops[l]
+                    .order
+                    .iter()
+                    .chain(&loops[l].torn)
+                    .copied()
+                    .collect(),
+            }
+        }))
         .collect();
     for (bi, b) in fl.blocks.iter().enumerate() {
         let spec = &b.built.spec;
@@ -698,7 +709,7 @@ pub fn compile(
     };
     let with_states = blocks_where(|s| !s.states.is_empty());
     let with_crossings = blocks_where(|s| !s.crossings.is_empty());
-    Ok(Compiled {
+    let mut compiled = Compiled {
         blocks: fl.blocks.into_iter().map(|b| b.built.block).collect(),
         info,
         slots,
@@ -722,8 +733,11 @@ pub fn compile(
         every_step,
         with_states,
         with_crossings,
+        constants,
         evaluated: Evaluated::with_capacity(n_x),
-    })
+    };
+    compiled.eval_constants();
+    Ok(compiled)
 }
 
 /// Chooses the unknowns of a loop (tearing): constraint blocks always, then greedily

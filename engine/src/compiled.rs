@@ -133,6 +133,8 @@ pub struct Compiled {
     /// Blocks with continuous states, and blocks with event functions.
     pub(crate) with_states: Vec<usize>,
     pub(crate) with_crossings: Vec<usize>,
+    /// Blocks with constant outputs, evaluated once (not in `schedule`).
+    pub(crate) constants: Vec<usize>,
     /// The (t, x) the signals were last evaluated at, while nothing else changed since
     /// (inputs, discrete states): solvers and the driver ask for the same point often
     /// (event functions, recorded outputs, a step's first stage).
@@ -170,7 +172,7 @@ impl Evaluated {
 }
 
 /// Copies a block's inputs from the signal buffer into `scratch`; returns them.
-#[inline]
+#[inline(always)]
 fn gather<'a>(s: &Slot, input_map: &[usize], signals: &[f64], scratch: &'a mut [f64]) -> &'a [f64] {
     let u = &mut scratch[..s.inputs.len()];
     for (dst, &src) in u.iter_mut().zip(&input_map[s.inputs.clone()]) {
@@ -180,7 +182,7 @@ fn gather<'a>(s: &Slot, input_map: &[usize], signals: &[f64], scratch: &'a mut [
 }
 
 /// Evaluates one block's outputs into the signal buffer.
-#[inline]
+#[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn eval_block(
     b: usize,
@@ -291,6 +293,23 @@ impl Compiled {
         Ok(())
     }
 
+    /// Writes the outputs of the constant blocks (once, when compiled).
+    pub(crate) fn eval_constants(&mut self) {
+        for &b in &self.constants {
+            eval_block(
+                b,
+                0.0,
+                &self.x0,
+                &self.d,
+                &self.blocks,
+                &self.slots,
+                &self.input_map,
+                &mut self.signals,
+                &mut self.scratch_u,
+            );
+        }
+    }
+
     fn eval_schedule(&mut self, t: f64, x: &[f64]) -> Result<(), SimError> {
         for i in 0..self.schedule.len() {
             match self.schedule[i] {
@@ -332,8 +351,9 @@ impl Compiled {
 
     /// Finds the first block whose output or derivative is not finite.
     fn blame_non_finite(&self, t: f64, dx: &[f64]) -> SimError {
-        for step in &self.schedule {
-            let members: Vec<usize> = match *step {
+        let constants = self.constants.iter().map(|&b| Step::Block(b));
+        for step in constants.chain(self.schedule.iter().copied()) {
+            let members: Vec<usize> = match step {
                 Step::Block(b) => vec![b],
                 Step::Loop(l) => self.loops[l]
                     .order

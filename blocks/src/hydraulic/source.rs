@@ -19,7 +19,7 @@ impl Block for PressureSource {
 
 fn build(p: &Params) -> ParamResult<Built> {
     let value = p.number("p", 0.0)?;
-    let spec = BlockSpec::new().output("p", Quantity::Pressure);
+    let spec = BlockSpec::new().output("p", Quantity::Pressure).constant();
     Ok(Built::new(spec, PressureSource { p: value }))
 }
 

@@ -19,7 +19,7 @@ pub fn build_constant(p: &Params) -> ParamResult<Built> {
     let value = p.number("value", 0.0)?;
     let q = quantity(p, "quantity", "signal")?;
     Ok(Built::new(
-        BlockSpec::new().output("y", q),
+        BlockSpec::new().output("y", q).constant(),
         Constant { value },
     ))
 }
