@@ -365,6 +365,14 @@ pub fn fit(
                 .zip(&step)
                 .map(|(zi, s)| (zi + s).clamp(0.0, 1.0))
                 .collect();
+            if z_new == z {
+                // Every step leaves the box: with a fresh Jacobian, a minimum on its
+                // bounds; else refresh the Jacobian.
+                if fresh {
+                    break 'iterations;
+                }
+                break;
+            }
             sims += obj.exps.len();
             match obj.residuals_many(params, &[to_si(&z_new)]).pop().flatten() {
                 Some(r_new) if chi2(&r_new) < cost => {
