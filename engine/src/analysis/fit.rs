@@ -365,13 +365,22 @@ pub fn fit(
                 .zip(&step)
                 .map(|(zi, s)| (zi + s).clamp(0.0, 1.0))
                 .collect();
-            if z_new == z {
+            let blocked = z
+                .iter()
+                .zip(&step)
+                .all(|(zi, si)| (*zi <= 0.0 && *si <= 0.0) || (*zi >= 1.0 && *si >= 0.0));
+            if blocked {
                 // Every step leaves the box: with a fresh Jacobian, a minimum on its
                 // bounds; else refresh the Jacobian.
                 if fresh {
                     break 'iterations;
                 }
                 break;
+            }
+            if z_new == z {
+                // too small to move in f64: a failed trial, without simulating it
+                lambda *= 10.0;
+                continue;
             }
             sims += obj.exps.len();
             match obj.residuals_many(params, &[to_si(&z_new)]).pop().flatten() {
