@@ -293,37 +293,35 @@ impl Compiled {
         Ok(())
     }
 
+    /// Evaluates block `b`'s outputs at (t, x) into the signal buffer.
+    #[inline(always)]
+    fn eval_one(&mut self, b: usize, t: f64, x: &[f64]) {
+        eval_block(
+            b,
+            t,
+            x,
+            &self.d,
+            &self.blocks,
+            &self.slots,
+            &self.input_map,
+            &mut self.signals,
+            &mut self.scratch_u,
+        );
+    }
+
     /// Writes the outputs of the constant blocks (once, when compiled).
     pub(crate) fn eval_constants(&mut self) {
-        for &b in &self.constants {
-            eval_block(
-                b,
-                0.0,
-                &self.x0,
-                &self.d,
-                &self.blocks,
-                &self.slots,
-                &self.input_map,
-                &mut self.signals,
-                &mut self.scratch_u,
-            );
+        let x0 = std::mem::take(&mut self.x0);
+        for i in 0..self.constants.len() {
+            self.eval_one(self.constants[i], 0.0, &x0);
         }
+        self.x0 = x0;
     }
 
     fn eval_schedule(&mut self, t: f64, x: &[f64]) -> Result<(), SimError> {
         for i in 0..self.schedule.len() {
             match self.schedule[i] {
-                Step::Block(b) => eval_block(
-                    b,
-                    t,
-                    x,
-                    &self.d,
-                    &self.blocks,
-                    &self.slots,
-                    &self.input_map,
-                    &mut self.signals,
-                    &mut self.scratch_u,
-                ),
+                Step::Block(b) => self.eval_one(b, t, x),
                 Step::Loop(l) => self.solve_loop(l, t, x)?,
             }
         }
@@ -597,17 +595,7 @@ impl Compiled {
             for i in 0..self.rates[r].1.len() {
                 let b = self.rates[r].1[i];
                 self.call_update(b, t, x, |blk, t, u, x, d| blk.update(t, u, x, d));
-                eval_block(
-                    b,
-                    t,
-                    x,
-                    &self.d,
-                    &self.blocks,
-                    &self.slots,
-                    &self.input_map,
-                    &mut self.signals,
-                    &mut self.scratch_u,
-                );
+                self.eval_one(b, t, x);
             }
         }
         self.eval_outputs(t, x)
