@@ -65,14 +65,22 @@ impl Diagnoser for Engine {
     }
 }
 
-/// The ladder (baseline, calibrated, best effect) and the effects to try; each proposed
-/// diagram records its version and error on `data` (the experiments) in its history,
-/// as the command line's `fit` and `apply` do.
+/// The ladder (the model's earlier versions on `data`, or its baseline; calibrated; best
+/// effect) and the effects to try; each proposed diagram records its version and error
+/// on `data` (the experiments) in its history, as the command line's `fit` and `apply` do.
 pub fn from_engine(d: &analysis::Diagnosis, data: &str) -> Diagnosis {
-    let mut ladder = vec![
-        ("baseline".to_string(), d.baseline.error),
-        ("calibrated".to_string(), d.calibrated.error),
-    ];
+    let earlier: Vec<(String, f64)> = d
+        .calibrated_diagram
+        .ladder(data)
+        .into_iter()
+        .map(|(label, percent)| (label, percent / 100.0))
+        .collect();
+    let mut ladder = if earlier.is_empty() {
+        vec![("baseline".to_string(), d.baseline.error)]
+    } else {
+        earlier
+    };
+    ladder.push(("calibrated".to_string(), d.calibrated.error));
     if let Some(best) = d.best() {
         ladder.push((format!("+ {} on {}", best.effect, best.block), best.error));
     }
@@ -258,7 +266,9 @@ mod tests {
         std::fs::write(&csv, format!("time,u,out\n{rows}")).unwrap();
         let map: ColumnMap = "y=out".parse().unwrap();
         let exp = Experiment::from_file(&csv, &[map]).unwrap();
-        let d = Engine.diagnose(&model, &[exp], &|_| {}).unwrap();
+        let d = Engine
+            .diagnose(&model, std::slice::from_ref(&exp), &|_| {})
+            .unwrap();
         assert!(d.ladder[1].1 < 0.1 * d.ladder[0].1, "{:?}", d.ladder);
         let ParamValue::Number(k) = d.effects[0].diagram.parameters["k"].value else {
             panic!("k not a number")
@@ -269,5 +279,16 @@ mod tests {
         let labels: Vec<&str> = history.iter().map(|(l, _)| l.as_str()).collect();
         assert_eq!(labels, ["baseline", "calibrated"]);
         assert!(history[1].1 < 0.1 * history[0].1, "{history:?}");
+        // Diagnosing that version again, the ladder starts from its history.
+        let again = Engine
+            .diagnose(&d.effects[0].diagram, &[exp], &|_| {})
+            .unwrap();
+        let labels: Vec<&str> = again.ladder.iter().map(|(l, _)| l.as_str()).collect();
+        assert_eq!(
+            labels[..3],
+            ["baseline", "calibrated", "calibrated"],
+            "{labels:?}"
+        );
+        assert!((again.ladder[0].1 - d.ladder[0].1).abs() < 1e-12);
     }
 }
