@@ -69,21 +69,11 @@ impl Diagnoser for Engine {
 /// effect) and the effects to try; each proposed diagram records its version and error
 /// on `data` (the experiments) in its history, as the command line's `fit` and `apply` do.
 pub fn from_engine(d: &analysis::Diagnosis, data: &str) -> Diagnosis {
-    let earlier: Vec<(String, f64)> = d
-        .calibrated_diagram
-        .ladder(data)
+    let ladder = d
+        .ladder(&d.calibrated_diagram.ladder(data))
         .into_iter()
         .map(|(label, percent)| (label, percent / 100.0))
         .collect();
-    let mut ladder = if earlier.is_empty() {
-        vec![("baseline".to_string(), d.baseline.error)]
-    } else {
-        earlier
-    };
-    ladder.push(("calibrated".to_string(), d.calibrated.error));
-    if let Some(best) = d.best() {
-        ladder.push((format!("+ {} on {}", best.effect, best.block), best.error));
-    }
     let baseline = ("baseline", 100.0 * d.baseline.error);
     let versioned = |diagram: &Diagram, label: &str, error: f64| {
         let mut diagram = diagram.clone();

@@ -90,7 +90,7 @@ pub fn diagnose(a: &DiagnoseArgs) -> Result<()> {
             &d,
             improved,
             regions,
-            &model.diagram.ladder(&data_key(&exps)),
+            &history,
         )?;
     }
     Ok(())

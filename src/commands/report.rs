@@ -159,16 +159,7 @@ pub fn diagnosis_report(
     regions: Vec<Region>,
     history: &[(String, f64)],
 ) -> Result<()> {
-    // The model's earlier versions on this data lead the ladder; the last of them is
-    // this diagnosis's baseline.
-    let mut steps = history.to_vec();
-    if steps.is_empty() {
-        steps.push(("baseline".to_string(), 100.0 * d.baseline.error));
-    }
-    steps.push(("calibrated".to_string(), 100.0 * d.calibrated.error));
-    if let (Some(best), Some(c)) = (d.best(), improved) {
-        steps.push((format!("+{}", best.effect), 100.0 * c.error));
-    }
+    let steps = d.ladder(history);
     let ranking = TextTable {
         header: [
             "rank",

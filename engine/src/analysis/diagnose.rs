@@ -67,6 +67,24 @@ impl Diagnosis {
     pub fn best(&self) -> Option<&Candidate> {
         self.candidates.first().filter(|c| c.significant)
     }
+
+    /// The error ladder, as (label, error %) steps: the model's earlier versions on these
+    /// experiments (`history`, whose last step is this diagnosis's baseline) or else the
+    /// baseline, then the calibrated model and the best effect.
+    pub fn ladder(&self, history: &[(String, f64)]) -> Vec<(String, f64)> {
+        let mut steps = history.to_vec();
+        if steps.is_empty() {
+            steps.push(("baseline".to_string(), 100.0 * self.baseline.error));
+        }
+        steps.push(("calibrated".to_string(), 100.0 * self.calibrated.error));
+        if let Some(best) = self.best().filter(|c| c.error.is_finite()) {
+            steps.push((
+                format!("+{} on {}", best.effect, best.block),
+                100.0 * best.error,
+            ));
+        }
+        steps
+    }
 }
 
 /// Settings of a diagnosis.
