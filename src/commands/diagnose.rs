@@ -225,7 +225,10 @@ pub fn apply(a: &ApplyArgs) -> Result<()> {
         &exps,
         &sim,
         &noise,
-        &FitOptions::default(),
+        &FitOptions {
+            phase_free: true,
+            ..Default::default()
+        },
         &starts,
         None,
     )?;

@@ -5,7 +5,7 @@ use super::common::{
 };
 use super::compare::print_comparison;
 use crate::args::FitArgs;
-use servoscope_engine::analysis::fit::{fit_global, noise_map, Objective};
+use servoscope_engine::analysis::fit::{fit_global, noise_map, Misfit, Objective};
 use servoscope_engine::analysis::{uncertain_params, FitOptions};
 use servoscope_engine::experiment::data_key;
 use servoscope_engine::{Error, Result};
@@ -38,6 +38,7 @@ pub fn fit(a: &FitArgs) -> Result<()> {
         exps: &exps,
         sim: &sim,
         noise: noise_map(&exps, &channels),
+        misfit: Misfit::Time,
     };
     let before = obj.comparison(&params, &start)?;
     let bar = super::common::progress_bar("fitting");
@@ -47,7 +48,16 @@ pub fn fit(a: &FitArgs) -> Result<()> {
             b.tick();
         }
     };
-    let result = fit_global(&obj, &params, &start, &FitOptions::default(), &progress)?;
+    let result = fit_global(
+        &obj,
+        &params,
+        &start,
+        &FitOptions {
+            phase_free: true,
+            ..Default::default()
+        },
+        &progress,
+    )?;
     if let Some(b) = bar {
         b.finish_and_clear();
     }

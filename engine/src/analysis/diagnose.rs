@@ -4,7 +4,7 @@
 //! experiment files, and explain the winners with the evidence from the comparison.
 
 use super::fit::{
-    fit_global, noise_map, uncertain_params, FitOptions, FitParam, FitResult, Objective,
+    fit_global, noise_map, uncertain_params, FitOptions, FitParam, FitResult, Misfit, Objective,
 };
 use super::metrics::Comparison;
 use crate::diagram::{Diagram, Simulation};
@@ -92,7 +92,9 @@ impl Diagnosis {
 pub struct DiagnoseOptions {
     /// The baseline calibration (run to convergence: candidates are judged against it).
     pub calibrate: FitOptions,
-    /// The joint refits of the leading candidates.
+    /// The joint refits of the leading candidates (by default with the phase-free
+    /// restart: a candidate whose chatter runs out of phase must not lose to one that
+    /// merely absorbs more of the misfit).
     pub fit: FitOptions,
     /// How many leading candidates get cross-validated.
     pub cross_validate: usize,
@@ -110,6 +112,7 @@ impl Default for DiagnoseOptions {
                 max_iterations: 10,
                 tolerance: 1e-4,
                 refresh: 1,
+                phase_free: true,
             },
             cross_validate: 2,
             refine: 2,
@@ -162,6 +165,7 @@ pub fn fit_model(
         exps,
         sim,
         noise: noise.clone(),
+        misfit: Misfit::Time,
     };
     let mut start: Vec<f64> = params.iter().map(|p| scope[&p.name]).collect();
     if !starts.is_empty() {
@@ -215,6 +219,7 @@ pub fn diagnose(
         exps,
         sim,
         noise: noise.clone(),
+        misfit: Misfit::Time,
     };
     let base_cmp = nominal.comparison(&[], &[])?;
     let baseline = Stage {
@@ -260,6 +265,7 @@ pub fn diagnose(
         max_iterations: 4,
         tolerance: 1e-3,
         refresh: 1,
+        ..Default::default()
     };
     let mut candidates: Vec<Candidate> = jobs
         .par_iter()
@@ -370,6 +376,7 @@ pub fn diagnose(
                 max_iterations: 6,
                 tolerance: 1e-3,
                 refresh: 4,
+                ..Default::default()
             },
         )?;
         let lead: Vec<usize> = (0..candidates.len())
@@ -380,6 +387,7 @@ pub fn diagnose(
             max_iterations: 6,
             tolerance: 1e-3,
             refresh: 4,
+            ..Default::default()
         };
         let gains: Vec<(usize, Option<f64>)> = lead
             .par_iter()
@@ -490,6 +498,7 @@ fn cross_chi2(
             exps: test,
             sim,
             noise: noise.clone(),
+            misfit: Misfit::Time,
         };
         total += obj
             .chi2_at(&params, &res.values)

@@ -3,7 +3,9 @@
 //! likelihood, not an average of relative errors). Reports values, 1-sigma
 //! uncertainties and correlations.
 
+use super::freq::short_time_magnitudes;
 use super::metrics::{compare_trace, noise_level, summarise, Comparison};
+pub use super::metrics::{noise_map, NoiseMap};
 use crate::diagram::Simulation;
 use crate::error::{Error, Result};
 use crate::experiment::{run_experiment, Experiment, Model};
@@ -11,7 +13,6 @@ use crate::expr::Scope;
 use crate::registry::Registry;
 use rayon::prelude::*;
 use serde::Serialize;
-use std::collections::HashMap;
 
 /// A parameter to fit: its name and SI bounds.
 #[derive(Clone, Debug, Serialize)]
@@ -99,6 +100,9 @@ pub struct FitOptions {
     /// Finite-difference Jacobian every this many iterations; Broyden rank-one
     /// updates in between (1: always finite differences).
     pub refresh: usize,
+    /// When the fit ends far above the noise, also try a phase-free start: a fit of the
+    /// short-time spectra ([`Misfit::Spectra`]), then of the time series from there.
+    pub phase_free: bool,
 }
 
 impl Default for FitOptions {
@@ -107,6 +111,7 @@ impl Default for FitOptions {
             max_iterations: 25,
             tolerance: 1e-5,
             refresh: 1,
+            phase_free: false,
         }
     }
 }
@@ -153,20 +158,21 @@ pub fn uncertain_params(model: &Model, names: Option<&[String]>) -> Result<Vec<F
     Ok(out)
 }
 
-/// Noise level of every measured channel of every experiment, estimated once.
-pub type NoiseMap = HashMap<(String, String), f64>;
-
-pub fn noise_map(exps: &[Experiment], channels: &[String]) -> NoiseMap {
-    let mut m = NoiseMap::new();
-    for e in exps {
-        for c in channels {
-            if let Some(col) = e.table.column(c) {
-                m.insert((e.name.clone(), c.clone()), noise_level(col));
-            }
-        }
-    }
-    m
+/// What the residuals compare.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Misfit {
+    /// Sample by sample, over each channel's noise: the likelihood.
+    #[default]
+    Time,
+    /// Short-time spectra ([`short_time_magnitudes`] of segments of [`SEGMENT`]
+    /// samples), over the noise's: blind to where oscillation cycles fall, so a model
+    /// whose chatter or ringing runs out of phase with the measurement still sees how far
+    /// its frequency is off (cycle skipping, as in waveform inversion).
+    Spectra,
 }
+
+/// Segment length of [`Misfit::Spectra`] (samples).
+pub const SEGMENT: usize = 128;
 
 /// Evaluates the model on all experiments for one parameter set.
 pub struct Objective<'a> {
@@ -176,9 +182,23 @@ pub struct Objective<'a> {
     pub exps: &'a [Experiment],
     pub sim: &'a Simulation,
     pub noise: NoiseMap,
+    pub misfit: Misfit,
 }
 
 impl Objective<'_> {
+    /// The same objective with another misfit.
+    pub fn with_misfit(&self, misfit: Misfit) -> Objective<'_> {
+        Objective {
+            model: self.model,
+            registry: self.registry,
+            base: self.base.clone(),
+            exps: self.exps,
+            sim: self.sim,
+            noise: self.noise.clone(),
+            misfit,
+        }
+    }
+
     fn scope(&self, params: &[FitParam], values: &[f64]) -> Scope {
         let mut s = self.base.clone();
         for (p, v) in params.iter().zip(values) {
@@ -200,7 +220,20 @@ impl Objective<'_> {
                 .get(&(e.name.clone(), name.clone()))
                 .copied()
                 .unwrap_or_else(|| noise_level(meas));
-            r.extend(tr.values[c].iter().zip(meas).map(|(s, m)| (s - m) / sigma));
+            let sim = &tr.values[c];
+            let spectra = match self.misfit {
+                Misfit::Time => None,
+                Misfit::Spectra => Some((
+                    short_time_magnitudes(sim, SEGMENT),
+                    short_time_magnitudes(meas, SEGMENT),
+                )),
+            };
+            match spectra {
+                Some((s, m)) if !m.is_empty() && s.len() == m.len() => {
+                    r.extend(s.iter().zip(&m).map(|(s, m)| (s - m) / sigma))
+                }
+                _ => r.extend(sim.iter().zip(meas).map(|(s, m)| (s - m) / sigma)),
+            }
         }
         r.iter().all(|v| v.is_finite()).then_some(r)
     }
@@ -441,7 +474,12 @@ pub fn fit(
 /// is kept only when it lowers chi-square by at least 10 %. A smaller gain is another
 /// compromise of a model that misfits (real data), often bought by moving a parameter
 /// the data hardly determine to a design value, and the answer nearer the start (the
-/// engineer's values) predicts other data better.
+/// engineer's values) predicts other data better. With `opts.phase_free`, a fit that
+/// still ends far above the noise restarts once more, under the same rule: the short-time
+/// spectra are fitted from the same start, then the time series from there. The time
+/// fit's own answer is no start for it: on a plateau of out-of-phase cycles it wanders
+/// (stick-slip chatter at the hydraulic resonance drove the Stribeck velocity to its
+/// bound).
 pub fn fit_global(
     obj: &Objective,
     params: &[FitParam],
@@ -449,8 +487,52 @@ pub fn fit_global(
     opts: &FitOptions,
     progress: &(dyn Fn(usize, f64) + Sync),
 ) -> Result<FitResult> {
+    let best = fit_designs(obj, params, start, opts, progress)?;
+    if !opts.phase_free
+        || !far_above_noise(&best)
+        || params.is_empty()
+        || obj.misfit == Misfit::Spectra
+    {
+        return Ok(best);
+    }
+    let spectra = obj.with_misfit(Misfit::Spectra);
+    let Ok(coarse) = fit(&spectra, params, start, opts, progress) else {
+        return Ok(best);
+    };
+    match fit(obj, params, &coarse.values, opts, progress) {
+        Ok(again) => Ok(keep_restart(best, again, coarse.simulations)),
+        Err(_) => Ok(best),
+    }
+}
+
+fn far_above_noise(res: &FitResult) -> bool {
+    res.chi2_after > 2.0 * res.n_residuals as f64
+}
+
+/// The restart when it gains enough over `local` (see [`RESTART_GAIN`]), else `local`;
+/// either way with the simulations of both and `extra` more.
+fn keep_restart(mut local: FitResult, mut again: FitResult, extra: usize) -> FitResult {
+    if again.chi2_after < RESTART_GAIN * local.chi2_after {
+        again.initial = local.initial;
+        again.chi2_before = local.chi2_before;
+        again.simulations += local.simulations + extra;
+        again
+    } else {
+        local.simulations += again.simulations + extra;
+        local
+    }
+}
+
+/// The local fit, and the restart from the best one-at-a-time design.
+fn fit_designs(
+    obj: &Objective,
+    params: &[FitParam],
+    start: &[f64],
+    opts: &FitOptions,
+    progress: &(dyn Fn(usize, f64) + Sync),
+) -> Result<FitResult> {
     let local = fit(obj, params, start, opts, progress)?;
-    if local.chi2_after <= 2.0 * local.n_residuals as f64 || params.is_empty() {
+    if !far_above_noise(&local) || params.is_empty() {
         return Ok(local);
     }
     let mut designs = Vec::new();
@@ -473,16 +555,8 @@ pub fn fit_global(
     if c >= local.chi2_after {
         return Ok(local);
     }
-    let mut again = fit(obj, params, &designs[i], opts, progress)?;
-    if again.chi2_after < RESTART_GAIN * local.chi2_after {
-        again.initial = start.to_vec();
-        again.chi2_before = local.chi2_before;
-        again.simulations += local.simulations;
-        Ok(again)
-    } else {
-        local.simulations += again.simulations;
-        Ok(local)
-    }
+    let again = fit(obj, params, &designs[i], opts, progress)?;
+    Ok(keep_restart(local, again, 0))
 }
 
 /// Broyden's rank-one update of the Jacobian (columns) after a step z -> z_new.

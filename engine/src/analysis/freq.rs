@@ -103,6 +103,36 @@ pub fn hann(n: usize) -> Vec<f64> {
         .collect()
 }
 
+/// Short-time spectrum of `y`: for each Hann-windowed segment of `len` samples (50 %
+/// overlap) its windowed mean, then the magnitudes of its bins 1 ... len/2, scaled so
+/// that white noise of unit variance gives values of order one. Neither sees where in a
+/// segment the cycles of an oscillation a few bins or more above DC fall. Empty when `y`
+/// is shorter than a segment.
+pub fn short_time_magnitudes(y: &[f64], len: usize) -> Vec<f64> {
+    if len < 4 || y.len() < len {
+        return Vec::new();
+    }
+    let w = hann(len);
+    let norm = w.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let sum_w = w.iter().sum::<f64>();
+    let fft = FftPlanner::<f64>::new().plan_fft_forward(len);
+    let mut buf = vec![Complex64::new(0.0, 0.0); len];
+    let mut out = Vec::with_capacity((y.len() / (len / 2)) * (len / 2 + 1));
+    let mut start = 0;
+    while start + len <= y.len() {
+        let seg = &y[start..start + len];
+        let mean = seg.iter().zip(&w).map(|(v, wk)| v * wk).sum::<f64>() / sum_w;
+        for (b, (v, wk)) in buf.iter_mut().zip(seg.iter().zip(&w)) {
+            *b = Complex64::new((v - mean) * wk, 0.0);
+        }
+        fft.process(&mut buf);
+        out.push(mean * sum_w / norm);
+        out.extend(buf[1..=len / 2].iter().map(|c| c.norm() / norm));
+        start += len / 2;
+    }
+    out
+}
+
 /// Welch-averaged auto and cross spectra (unscaled: only their ratios are used).
 struct Spectra {
     segments: usize,
@@ -301,6 +331,44 @@ pub(crate) mod tests {
         (0..n)
             .map(|_| (-2.0 * uni().ln()).sqrt() * (2.0 * std::f64::consts::PI * uni()).cos())
             .collect()
+    }
+
+    #[test]
+    fn short_time_magnitudes_ignore_the_phase_and_scale_noise_to_one() {
+        let tone = |f: f64, phase: f64| -> Vec<f64> {
+            (0..2048)
+                .map(|k| 0.5 + (std::f64::consts::TAU * f * k as f64 / 1000.0 + phase).sin())
+                .collect()
+        };
+        let (a, b) = (
+            short_time_magnitudes(&tone(240.0, 0.0), 128),
+            short_time_magnitudes(&tone(240.0, 2.0), 128),
+        );
+        assert_eq!(a.len(), 31 * 65);
+        let worst = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        let peak = a.iter().cloned().fold(0.0, f64::max);
+        assert!(worst < 1e-3 * peak, "{worst} against {peak}");
+        // the peak sits at bin 240 Hz * 128 / 1000 Hz = 30.72 (entry 31 of a segment)
+        let first = &a[..65];
+        let at = (1..65)
+            .max_by(|&i, &j| first[i].total_cmp(&first[j]))
+            .unwrap();
+        assert_eq!(at, 31);
+        // but they see the frequency: 1 Hz is an eighth of a bin
+        let detuned = short_time_magnitudes(&tone(241.0, 0.0), 128);
+        assert!(detuned
+            .iter()
+            .zip(&a)
+            .any(|(x, y)| (x - y).abs() > 0.05 * peak));
+        let g = gauss(128 * 200, 9);
+        let m = short_time_magnitudes(&g, 128);
+        let power = m.iter().map(|v| v * v).sum::<f64>() / m.len() as f64;
+        assert!((power - 1.0).abs() < 0.05, "white noise: {power}");
+        assert!(short_time_magnitudes(&g[..100], 128).is_empty());
     }
 
     fn first_order(u: &[f64], a: f64) -> Vec<f64> {

@@ -11,6 +11,7 @@ use crate::trace::Trace;
 use crate::units::Quantity;
 use rayon::prelude::*;
 use serde::Serialize;
+use std::collections::HashMap;
 
 /// How one simulated channel matches its measurement.
 #[derive(Clone, Debug, Serialize)]
@@ -22,7 +23,7 @@ pub struct ChannelFit {
     pub rms: f64,
     pub max_error: f64,
     pub correlation: f64,
-    /// Noise standard deviation estimated from the measured channel itself.
+    /// Noise standard deviation of the channel's sensor, estimated from the measurements.
     pub noise: f64,
     /// Sum of squared residuals over noise variance.
     pub chi2: f64,
@@ -106,6 +107,37 @@ pub fn noise_level(y: &[f64]) -> f64 {
         .max(resolution)
         .max(1e-9 * range.abs())
         .max(f64::MIN_POSITIVE)
+}
+
+/// Noise level of every measured channel of every experiment, estimated once.
+pub type NoiseMap = HashMap<(String, String), f64>;
+
+/// The noise of a channel is its sensor's, shared by every experiment of a suite, and a
+/// signal's own roughness at the sample rate (stick-slip, ripple) can only raise an
+/// estimate: so each channel takes the lowest of its experiments' estimates. Experiments
+/// where the channel never changes say nothing about its noise and are left out.
+pub fn noise_map(exps: &[Experiment], channels: &[String]) -> NoiseMap {
+    let mut m = NoiseMap::new();
+    for c in channels {
+        let columns: Vec<(&str, &[f64])> = exps
+            .iter()
+            .filter_map(|e| e.table.column(c).map(|col| (e.name.as_str(), col)))
+            .collect();
+        let sensor = columns
+            .iter()
+            .filter(|(_, col)| col.iter().any(|v| *v != col[0]))
+            .map(|(_, col)| noise_level(col))
+            .fold(f64::INFINITY, f64::min);
+        for (e, col) in columns {
+            let sigma = if sensor.is_finite() {
+                sensor
+            } else {
+                noise_level(col)
+            };
+            m.insert((e.to_string(), c.clone()), sigma);
+        }
+    }
+    m
 }
 
 fn channel_fit(
@@ -201,10 +233,13 @@ pub fn compare(
     exps: &[Experiment],
     sim: &Simulation,
 ) -> Result<Comparison> {
+    let noise = noise_map(exps, &model.diagram.outport_names());
     let fits: Vec<ExperimentFit> = exps
         .par_iter()
         .map(|e| {
-            run_experiment(model, registry, overrides, e, sim).map(|tr| compare_trace(e, &tr, None))
+            let noise = |c: &str| noise.get(&(e.name.clone(), c.to_string())).copied();
+            run_experiment(model, registry, overrides, e, sim)
+                .map(|tr| compare_trace(e, &tr, Some(&noise)))
         })
         .collect::<Result<_>>()?;
     Ok(summarise(fits))
@@ -267,6 +302,43 @@ mod tests {
             .collect();
         let est = noise_level(&y);
         assert!((est - q / 12f64.sqrt()).abs() < 1e-12, "{est}");
+    }
+
+    fn experiment(name: &str, y: Vec<f64>) -> Experiment {
+        let time = (0..y.len()).map(|k| k as f64 * 1e-3).collect();
+        let mut columns = indexmap::IndexMap::new();
+        columns.insert("p".to_string(), y);
+        Experiment {
+            name: name.into(),
+            table: crate::io::Table {
+                source: format!("{name}.csv"),
+                time,
+                columns,
+                units: Default::default(),
+                header: vec!["t".into(), "p".into()],
+            },
+            overrides: Scope::new(),
+        }
+    }
+
+    #[test]
+    fn a_channel_takes_its_sensor_noise_from_its_smoothest_experiment() {
+        let noise = crate::analysis::freq::tests::gauss(4000, 3);
+        let smooth: Vec<f64> = noise.iter().map(|g| 1e4 * g).collect();
+        // chatter at 240 Hz sampled at 1 kHz: its own second differences dwarf the noise
+        let rough: Vec<f64> = noise
+            .iter()
+            .enumerate()
+            .map(|(k, g)| 2e5 * (std::f64::consts::TAU * 0.24 * k as f64).sin() + 1e4 * g)
+            .collect();
+        assert!(noise_level(&rough) > 5e4);
+        let flat = experiment("hold", vec![3e6; 4000]);
+        let exps = [experiment("sweep", smooth), experiment("sine", rough), flat];
+        let m = noise_map(&exps, &["p".to_string()]);
+        for e in ["sweep", "sine", "hold"] {
+            let sigma = m[&(e.to_string(), "p".to_string())];
+            assert!((sigma / 1e4 - 1.0).abs() < 0.05, "{e}: {sigma}");
+        }
     }
 
     #[test]
