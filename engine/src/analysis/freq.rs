@@ -1,6 +1,7 @@
 //! Frequency responses from time data: the H1 estimator with Welch averaging (Hann
 //! window, 50 % overlap), the coherence, a coherence gate (Hussain's validity mask), and
-//! the comparison of a model's response with a measured one, bin by bin.
+//! the comparison of a model's response with a measured one, bin by bin; and the
+//! short-time magnitude spectra a phase-free fit compares.
 
 use rustfft::num_complex::Complex64;
 use rustfft::FftPlanner;
