@@ -115,7 +115,7 @@ pub type NoiseMap = HashMap<(String, String), f64>;
 /// The noise of a channel is its sensor's, shared by every experiment of a suite, and a
 /// signal's own roughness at the sample rate (stick-slip, ripple) can only raise an
 /// estimate: so each channel takes the lowest of its experiments' estimates. Experiments
-/// where the channel never changes say nothing about its noise and are left out.
+/// where the channel never changes, or too short to estimate, are left out.
 pub fn noise_map(exps: &[Experiment], channels: &[String]) -> NoiseMap {
     let mut m = NoiseMap::new();
     for c in channels {
@@ -127,6 +127,7 @@ pub fn noise_map(exps: &[Experiment], channels: &[String]) -> NoiseMap {
             .iter()
             .filter(|(_, col)| col.iter().any(|v| *v != col[0]))
             .map(|(_, col)| noise_level(col))
+            .filter(|sigma| *sigma > 0.0)
             .fold(f64::INFINITY, f64::min);
         for (e, col) in columns {
             let sigma = if sensor.is_finite() {
@@ -333,9 +334,15 @@ mod tests {
             .collect();
         assert!(noise_level(&rough) > 5e4);
         let flat = experiment("hold", vec![3e6; 4000]);
-        let exps = [experiment("sweep", smooth), experiment("sine", rough), flat];
+        let short = experiment("blip", vec![3e6, 3.1e6, 3e6]);
+        let exps = [
+            experiment("sweep", smooth),
+            experiment("sine", rough),
+            flat,
+            short,
+        ];
         let m = noise_map(&exps, &["p".to_string()]);
-        for e in ["sweep", "sine", "hold"] {
+        for e in ["sweep", "sine", "hold", "blip"] {
             let sigma = m[&(e.to_string(), "p".to_string())];
             assert!((sigma / 1e4 - 1.0).abs() < 0.05, "{e}: {sigma}");
         }
