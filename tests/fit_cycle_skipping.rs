@@ -22,13 +22,7 @@ fn fitted_frequency(phase_free: bool) -> f64 {
     let reg = servoscope_blocks::registry();
     let sim = model.diagram.simulation.clone();
     let time: Vec<f64> = (0..=4000).map(|k| k as f64 * 1e-3).collect();
-    let inputs = Table {
-        source: "tone.csv".into(),
-        time,
-        columns: Default::default(),
-        units: Default::default(),
-        header: vec!["t".into()],
-    };
+    let inputs = Table::from_si("tone.csv", time, Default::default());
     let truth: Scope = [("f".to_string(), 120.0)].into_iter().collect();
     let exps = [synthesize(&model, &reg, &truth, &inputs, &[("y", 0.05)], 5, &sim).unwrap()];
     let params = uncertain_params(&model, None).unwrap();

@@ -44,13 +44,7 @@ pub fn reference_inputs(name: &str) -> Option<Table> {
     let mut columns = IndexMap::new();
     columns.insert("x_cmd".to_string(), x);
     columns.insert("f_load".to_string(), fl);
-    Some(Table {
-        source: format!("{name}.csv"),
-        units: columns.keys().map(|k| (k.clone(), None)).collect(),
-        header: vec!["t".into(), "x_cmd".into(), "f_load".into()],
-        time,
-        columns,
-    })
+    Some(Table::from_si(&format!("{name}.csv"), time, columns))
 }
 
 /// Names of the six reference experiments.

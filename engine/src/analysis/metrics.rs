@@ -311,13 +311,7 @@ mod tests {
         columns.insert("p".to_string(), y);
         Experiment {
             name: name.into(),
-            table: crate::io::Table {
-                source: format!("{name}.csv"),
-                time,
-                columns,
-                units: Default::default(),
-                header: vec!["t".into(), "p".into()],
-            },
+            table: crate::io::Table::from_si(&format!("{name}.csv"), time, columns),
             overrides: Scope::new(),
         }
     }

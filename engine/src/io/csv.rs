@@ -43,6 +43,20 @@ pub struct Table {
 }
 
 impl Table {
+    /// A table built in memory: time and SI columns, named `source` in messages; the
+    /// header is `t` and the column names, no units.
+    pub fn from_si(source: &str, time: Vec<f64>, columns: IndexMap<String, Vec<f64>>) -> Table {
+        Table {
+            source: source.to_string(),
+            units: columns.keys().map(|k| (k.clone(), None)).collect(),
+            header: std::iter::once("t".to_string())
+                .chain(columns.keys().cloned())
+                .collect(),
+            time,
+            columns,
+        }
+    }
+
     /// The values of a kept column, in SI.
     pub fn column(&self, name: &str) -> Option<&[f64]> {
         self.columns.get(name).map(Vec::as_slice)
