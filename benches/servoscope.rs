@@ -2,8 +2,9 @@
 //! run (machines are noisy; ratios travel). `cargo bench` prints them; BENCHMARKS.md
 //! records them.
 //!
-//! 1. ddv_actuator, RK4 at 12 kHz over the 8 s large sweep: engine against a
-//!    hand-written implementation of the same equations (below, bench code only).
+//! 1. ddv_actuator, RK4 at 12 kHz over the 8 s large sweep: the engine, interpreted and
+//!    with its generated kernel (`benches/kernels/`), against a hand-written
+//!    implementation of the same equations (below, bench code only).
 //! 2. The same model with the default stiff solver over the six reference experiments.
 //! 3. The Di Rito tandem actuator, Model 5 (all effects), RK4 at 12 kHz.
 //! 4. Hopsan's Position Servo: time to reach the accuracy of Hopsan's 1e-4 s run.
@@ -17,6 +18,11 @@ use servoscope_engine::expr::Scope;
 use servoscope_engine::synth::{reference_inputs, REFERENCE_EXPERIMENTS};
 use servoscope_engine::Series;
 use std::time::Instant;
+
+/// `servoscope codegen models/ddv_actuator.ron -o benches/kernels/ddv_actuator.rs`
+#[rustfmt::skip]
+#[path = "kernels/ddv_actuator.rs"]
+mod ddv_kernel;
 
 fn ddv() -> Model {
     Model::load(std::path::Path::new(concat!(
@@ -121,6 +127,13 @@ fn bench_rk4_against_hand_written() {
         let tr = run_compiled(&mut c, &table, &sim, &[], &mut |_| true).unwrap();
         x_engine = tr.channel("x").unwrap().to_vec();
     });
+    let mut x_kernel = Vec::new();
+    let kernel = best_of(5, || {
+        let mut c = model.compile(&reg, &Scope::new()).unwrap();
+        c.attach_kernel(Box::new(ddv_kernel::DdvActuator)).unwrap();
+        let tr = run_compiled(&mut c, &table, &sim, &[], &mut |_| true).unwrap();
+        x_kernel = tr.channel("x").unwrap().to_vec();
+    });
     let mut x_hand = Vec::new();
     let hand = best_of(5, || {
         let mut s = Series::new(table.time.clone(), table.column("x_cmd").unwrap().to_vec());
@@ -137,6 +150,18 @@ fn bench_rk4_against_hand_written() {
         hand * 1e3,
         engine * 1e3,
         engine / hand
+    );
+    let kernel_diff = x_kernel
+        .iter()
+        .zip(&x_engine)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    println!(
+        "   engine with its generated kernel {:.1} ms: ratio kernel/hand {:.2} (target <= 1.5), \
+         {:.0}x real time; max |x_kernel - x_engine| = {kernel_diff:.1e} m",
+        kernel * 1e3,
+        kernel / hand,
+        8.0 / kernel
     );
     println!("   engine faster than real time: {:.0}x (target >= 150); max |x_engine - x_hand| = {diff:.2e} m", 8.0 / engine);
 }

@@ -42,6 +42,14 @@ pub enum Command {
     Diagnose(DiagnoseArgs),
     /// Add an effect to a model and fit it: writes a new model.
     Apply(ApplyArgs),
+    /// Write the model's evaluation as Rust source: a kernel that a Rust program
+    /// (hardware-in-the-loop, the fastest runs) attaches to the compiled model.
+    Codegen {
+        model: PathBuf,
+        /// The Rust file to write (an existing file only if it is a generated kernel).
+        #[arg(long, short)]
+        out: PathBuf,
+    },
 }
 
 #[derive(Args, Debug)]

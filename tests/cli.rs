@@ -240,3 +240,25 @@ fn apply_keeps_the_model_history_and_the_report_draws_it_as_the_ladder() {
         assert!(ladder.contains(label), "{label} missing from the ladder");
     }
 }
+
+#[test]
+fn codegen_writes_the_committed_kernel_and_overwrites_only_kernels() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("kernel.rs");
+    let rel = "models/ddv_actuator.ron";
+    let (ok, msg, err) = servoscope(&["codegen", rel, "-o", out.to_str().unwrap()], &root());
+    assert!(ok, "{err}");
+    assert!(msg.contains("8 blocks, 7 states"), "{msg}");
+    let written = std::fs::read_to_string(&out).unwrap();
+    let committed = std::fs::read_to_string(root().join("benches/kernels/ddv_actuator.rs"));
+    assert_eq!(written, committed.unwrap());
+    // Regenerating over a kernel is fine; over anything else it is refused.
+    assert!(servoscope(&["codegen", rel, "-o", out.to_str().unwrap()], &root()).0);
+    let notes = dir.path().join("notes.rs");
+    std::fs::write(&notes, "fn main() {}\n").unwrap();
+    let (ok, _, err) = servoscope(&["codegen", rel, "-o", notes.to_str().unwrap()], &root());
+    assert!(!ok);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("not a generated kernel"), "{err}");
+    assert_eq!(std::fs::read_to_string(&notes).unwrap(), "fn main() {}\n");
+}

@@ -1,5 +1,6 @@
 //! The stepping loop allocates nothing: a run ten times longer makes exactly as many
-//! allocations as a short one (all of them at set-up), for every solver.
+//! allocations as a short one (all of them at set-up), for every solver, interpreted or
+//! with the generated kernel.
 
 mod common;
 
@@ -25,14 +26,21 @@ unsafe impl GlobalAlloc for Counting {
     }
 }
 
+#[rustfmt::skip]
+#[path = "../benches/kernels/ddv_actuator.rs"]
+mod ddv_kernel;
+
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-fn allocations_of_a_run(solver: &str, t_end: f64) -> usize {
+fn allocations_of_a_run(solver: &str, kernel: bool, t_end: f64) -> usize {
     let model = common::ddv();
     let mut c = model
         .compile(&servoscope_blocks::registry(), &Scope::new())
         .unwrap();
+    if kernel {
+        c.attach_kernel(Box::new(ddv_kernel::DdvActuator)).unwrap();
+    }
     let mut sim = model.diagram.simulation.clone();
     sim.solver = solver.into();
     sim.dt = if solver == "rk4" {
@@ -68,12 +76,14 @@ fn allocations_of_a_run(solver: &str, t_end: f64) -> usize {
 
 #[test]
 fn stepping_allocates_nothing() {
-    for solver in ["stiff", "dopri5", "rk4"] {
-        let short = allocations_of_a_run(solver, 0.2);
-        let long = allocations_of_a_run(solver, 2.0);
-        assert_eq!(
-            short, long,
-            "{solver}: {short} allocations for 0.2 s, {long} for 2 s"
-        );
+    for kernel in [false, true] {
+        for solver in ["stiff", "dopri5", "rk4"] {
+            let short = allocations_of_a_run(solver, kernel, 0.2);
+            let long = allocations_of_a_run(solver, kernel, 2.0);
+            assert_eq!(
+                short, long,
+                "{solver} (kernel {kernel}): {short} allocations for 0.2 s, {long} for 2 s"
+            );
+        }
     }
 }

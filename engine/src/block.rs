@@ -149,7 +149,13 @@ pub struct Io<'a> {
 /// `zero_crossings`) takes `&self` and must not change anything: solvers call it at
 /// trial points. State changes happen only in `update` (sample hits, accepted steps)
 /// and `on_zero_crossing` (located events).
-pub trait Block: Send {
+pub trait Block: Send + std::any::Any {
+    /// The block's Rust type, as a generated kernel names it (see [`crate::kernel`]).
+    /// The default is right for every block; a wrong value only makes a generated
+    /// kernel refuse the model.
+    fn rust_type(&self) -> &'static str {
+        std::any::type_name::<Self>()
+    }
     /// Initial continuous and discrete states (both zero-filled on entry).
     fn init(&self, _x: &mut [f64], _d: &mut [f64]) {}
     /// Outputs at this instant.

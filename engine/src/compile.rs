@@ -3,7 +3,7 @@
 //! the algebraic loops (strongly connected components of the feedthrough graph).
 //! Every error names the file, the block path and the port.
 
-use crate::block::{Built, SampleTime};
+use crate::block::{Block, Built, SampleTime};
 use crate::compiled::{
     AlgebraicLoop, BlockInfo, Compiled, Evaluated, OutSignal, RootInput, Slot, Step,
 };
@@ -709,8 +709,11 @@ pub fn compile(
     };
     let with_states = blocks_where(|s| !s.states.is_empty());
     let with_crossings = blocks_where(|s| !s.crossings.is_empty());
+    let blocks: Vec<Box<dyn Block>> = fl.blocks.into_iter().map(|b| b.built.block).collect();
     let mut compiled = Compiled {
-        blocks: fl.blocks.into_iter().map(|b| b.built.block).collect(),
+        types: crate::kernel::block_types(&blocks),
+        kernel: None,
+        blocks,
         info,
         slots,
         input_map,
@@ -734,7 +737,7 @@ pub fn compile(
         with_states,
         with_crossings,
         constants,
-        evaluated: Evaluated::with_capacity(n_x),
+        evaluated: Evaluated::new(n_x),
     };
     compiled.eval_constants();
     Ok(compiled)

@@ -4,6 +4,7 @@
 
 use crate::block::{Block, Io, SampleTime};
 use crate::error::SimError;
+use crate::kernel::{Blocks, Kernel};
 use crate::solver::dense::{lu_factor, lu_solve};
 use crate::units::Quantity;
 
@@ -139,35 +140,60 @@ pub struct Compiled {
     /// (inputs, discrete states): solvers and the driver ask for the same point often
     /// (event functions, recorded outputs, a step's first stage).
     pub(crate) evaluated: Evaluated,
+    /// The concrete type of each block, and the generated kernel evaluating them (if one
+    /// is attached: see [`crate::kernel`]).
+    pub(crate) types: Vec<std::any::TypeId>,
+    pub(crate) kernel: Option<Box<dyn Kernel>>,
 }
 
-/// The point of the last complete output evaluation (its buffer is kept: evaluating
-/// allocates nothing).
+/// The point of the last complete output evaluation and, with a kernel (which computes
+/// them with the outputs), the derivatives there. Its buffers are kept: evaluating
+/// allocates nothing.
 pub(crate) struct Evaluated {
-    valid: bool,
+    pub(crate) valid: bool,
     t: f64,
     x: Vec<f64>,
+    dx: Vec<f64>,
 }
 
 impl Evaluated {
-    pub(crate) fn with_capacity(n: usize) -> Self {
+    pub(crate) fn new(n: usize) -> Self {
         Evaluated {
             valid: false,
             t: 0.0,
-            x: Vec::with_capacity(n),
+            x: vec![0.0; n],
+            dx: vec![0.0; n],
         }
     }
-    /// Same point, bit for bit (a block may tell -0.0 from 0.0).
+    /// Is (t, x) the evaluated point, bit for bit (a block may tell -0.0 from 0.0)? If
+    /// not, it becomes the point being evaluated, still invalid: the caller validates it
+    /// once the evaluation succeeded. One pass compares and copies.
     #[inline]
-    fn is(&self, t: f64, x: &[f64]) -> bool {
-        self.valid
-            && self.t.to_bits() == t.to_bits()
-            && self.x.len() == x.len()
-            && self
-                .x
-                .iter()
-                .zip(x)
-                .all(|(a, b)| a.to_bits() == b.to_bits())
+    fn hit_or_record(&mut self, t: f64, x: &[f64]) -> bool {
+        if x.len() != self.x.len() {
+            self.x.resize(x.len(), 0.0);
+            self.dx.resize(x.len(), 0.0);
+            self.valid = false;
+        }
+        let mut differ = self.t.to_bits() ^ t.to_bits();
+        for (a, b) in self.x.iter_mut().zip(x) {
+            differ |= a.to_bits() ^ b.to_bits();
+            *a = *b;
+        }
+        if self.valid && differ == 0 {
+            return true;
+        }
+        self.t = t;
+        self.valid = false;
+        false
+    }
+}
+
+/// `dst = src` for a few values (a loop: no call to `memcpy`).
+#[inline(always)]
+fn copy(dst: &mut [f64], src: &[f64]) {
+    for (a, b) in dst.iter_mut().zip(src) {
+        *a = *b;
     }
 }
 
@@ -280,16 +306,25 @@ impl Compiled {
     /// Evaluates every output at (t, x), solving the algebraic loops. Nothing is done
     /// when the signals already hold that point.
     pub fn eval_outputs(&mut self, t: f64, x: &[f64]) -> Result<(), SimError> {
-        if self.evaluated.is(t, x) {
+        if self.evaluated.hit_or_record(t, x) {
             return Ok(());
         }
-        self.evaluated.valid = false;
-        self.eval_schedule(t, x)?;
-        let e = &mut self.evaluated;
-        e.t = t;
-        e.x.clear();
-        e.x.extend_from_slice(x);
-        e.valid = true;
+        if let Some(k) = &self.kernel {
+            // The derivatives come almost free with the outputs: a step's first stage
+            // usually asks for them at this point next.
+            let blocks = Blocks::new(&self.blocks, &self.types);
+            k.eval(
+                &blocks,
+                t,
+                x,
+                &self.d,
+                &mut self.signals,
+                &mut self.evaluated.dx,
+            );
+        } else {
+            self.eval_schedule(t, x)?;
+        }
+        self.evaluated.valid = true;
         Ok(())
     }
 
@@ -330,7 +365,27 @@ impl Compiled {
 
     /// dx = f(t, x): outputs, then every block's derivatives.
     pub fn derivatives(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), SimError> {
-        self.eval_outputs(t, x)?;
+        if let Some(k) = &self.kernel {
+            let blocks = Blocks::new(&self.blocks, &self.types);
+            let e = &mut self.evaluated;
+            if e.hit_or_record(t, x) {
+                copy(dx, &e.dx);
+            } else {
+                k.eval(&blocks, t, x, &self.d, &mut self.signals, dx);
+                copy(&mut e.dx, dx);
+                e.valid = true;
+            }
+        } else {
+            self.eval_outputs(t, x)?;
+            self.interpreted_derivatives(t, x, dx);
+        }
+        if dx.iter().any(|v| !v.is_finite()) {
+            return Err(self.blame_non_finite(t, dx));
+        }
+        Ok(())
+    }
+
+    fn interpreted_derivatives(&mut self, t: f64, x: &[f64], dx: &mut [f64]) {
         for &b in &self.with_states {
             let s = &self.slots[b];
             let io = Io {
@@ -341,10 +396,6 @@ impl Compiled {
             };
             self.blocks[b].derivatives(&io, &mut dx[s.states.clone()]);
         }
-        if dx.iter().any(|v| !v.is_finite()) {
-            return Err(self.blame_non_finite(t, dx));
-        }
-        Ok(())
     }
 
     /// Finds the first block whose output or derivative is not finite.

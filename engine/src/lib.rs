@@ -7,6 +7,7 @@
 
 pub mod analysis;
 pub mod block;
+pub mod codegen;
 pub mod compile;
 pub mod compiled;
 mod coupling;
@@ -16,6 +17,7 @@ pub mod error;
 pub mod experiment;
 pub mod expr;
 pub mod io;
+pub mod kernel;
 pub mod load;
 pub mod params;
 pub mod registry;

@@ -116,13 +116,34 @@ pub struct RunSpec {
 struct System<'a> {
     model: &'a mut Compiled,
     inputs: &'a mut Inputs,
+    /// The inports whose series change (the constant ones are set once).
+    varying: Vec<usize>,
     rhs_evals: usize,
 }
 
-impl System<'_> {
+impl<'a> System<'a> {
+    fn new(model: &'a mut Compiled, inputs: &'a mut Inputs) -> Self {
+        let mut varying = Vec::new();
+        for (k, series) in inputs.series.iter().enumerate() {
+            let Some(s) = series else { continue };
+            match s.v.first() {
+                Some(&v0) if s.v.iter().all(|v| v.to_bits() == v0.to_bits()) => {
+                    model.set_input(k, v0)
+                }
+                _ => varying.push(k),
+            }
+        }
+        System {
+            model,
+            inputs,
+            varying,
+            rhs_evals: 0,
+        }
+    }
+
     #[inline]
     fn set_inputs(&mut self, t: f64) {
-        for k in 0..self.inputs.series.len() {
+        for &k in &self.varying {
             if let Some(s) = &mut self.inputs.series[k] {
                 let v = s.at(t);
                 self.model.set_input(k, v);
@@ -298,11 +319,7 @@ pub fn simulate(
 
     let mut x = model.initial_state();
     let mut t = spec.t_start;
-    let mut sys = System {
-        model,
-        inputs,
-        rhs_evals: 0,
-    };
+    let mut sys = System::new(model, inputs);
     let mut stats = RunStats::default();
     let mut stalled_events = 0usize;
     let (mut oi, mut bi) = (0usize, 0usize);

@@ -3,6 +3,7 @@
 mod arx;
 mod bode;
 mod check;
+mod codegen;
 mod common;
 mod compare;
 mod demo;
@@ -26,5 +27,6 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         Command::Bode(a) => bode::bode(&a),
         Command::Diagnose(a) => diagnose::diagnose(&a),
         Command::Apply(a) => diagnose::apply(&a),
+        Command::Codegen { model, out } => codegen::codegen(&model, &out),
     }
 }

@@ -2,8 +2,8 @@
 //! limited/resettable integrator, transfer function, state space, discrete transfer
 //! function, filtered derivative, lead-lag, notch).
 
-mod linear;
-mod pid;
+pub mod linear;
+pub mod pid;
 
 pub use linear::{
     DiscreteTf, FilteredDerivative, FirstOrderLag, Integrator, LeadLag, Siso, StateSpace,

@@ -76,6 +76,7 @@ impl Pid {
         (push > 0.0 && (v > self.u_max || i >= self.i_max))
             || (push < 0.0 && (v < self.u_min || i <= self.i_min))
     }
+    #[inline(always)]
     fn continuous_parts(&self, io: &Io) -> (f64, f64, f64) {
         let e = self.error(io.u);
         let i = self
@@ -87,6 +88,7 @@ impl Pid {
 }
 
 impl Block for Pid {
+    #[inline(always)]
     fn outputs(&self, io: &Io, y: &mut [f64]) {
         y[0] = if self.ts > 0.0 {
             io.d[0]
@@ -96,6 +98,7 @@ impl Block for Pid {
         };
     }
 
+    #[inline(always)]
     fn derivatives(&self, io: &Io, dx: &mut [f64]) {
         if self.ts > 0.0 {
             return;

@@ -1,8 +1,8 @@
 //! Electrical and motor blocks: brushed DC motor, BLDC drive (equivalent DC motor with
 //! cascaded PI current and speed loops), averaged PWM H-bridge, DDV linear force motor.
 
-mod drive;
-mod motor;
+pub mod drive;
+pub mod motor;
 
 pub use drive::{Bldc, HBridge};
 pub use motor::{DcMotor, ForceMotor};

@@ -44,6 +44,7 @@ impl Block for Cylinder {
         x[1] = self.p0b;
     }
 
+    #[inline(always)]
     fn outputs(&self, io: &Io, y: &mut [f64]) {
         let (pa, pb) = (io.x[0].max(self.p_min), io.x[1].max(self.p_min));
         y[0] = pa;
@@ -51,6 +52,7 @@ impl Block for Cylinder {
         y[2] = self.ap * pa - self.ab * pb;
     }
 
+    #[inline(always)]
     fn derivatives(&self, io: &Io, dx: &mut [f64]) {
         let (qa, qb, v, x) = (io.u[0], io.u[1], io.u[2], io.u[3]);
         let (pa, pb) = (io.x[0].max(self.p_min), io.x[1].max(self.p_min));

@@ -41,10 +41,12 @@ impl DdvSpool {
 }
 
 impl Block for DdvSpool {
+    #[inline(always)]
     fn outputs(&self, io: &Io, y: &mut [f64]) {
         y[0] = io.x[self.ix()];
     }
 
+    #[inline(always)]
     fn derivatives(&self, io: &Io, dx: &mut [f64]) {
         let target = self.kfs * io.u[0];
         let i = self.ix();

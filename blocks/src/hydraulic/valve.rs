@@ -22,7 +22,7 @@ pub struct EdgeAreas {
 /// `Q_PB = orifice(A_PB, ps - pb)`, `Q_AT = orifice(A_AT, pa - pt)`;
 /// `qa = Q_PA - Q_AT` (into line A), `qb = Q_PB - Q_BT` (into line B),
 /// `qp = Q_PA + Q_PB` (drawn from P), `qt = Q_AT + Q_BT` (into T).
-#[inline]
+#[inline(always)]
 pub fn bridge(law: &OrificeLaw, a: EdgeAreas, ps: f64, pt: f64, pa: f64, pb: f64, y: &mut [f64]) {
     let q_pa = if a.pa > 0.0 {
         law.flow(a.pa, ps - pa)
@@ -85,6 +85,7 @@ pub struct FourWayValve {
 }
 
 impl Block for FourWayValve {
+    #[inline(always)]
     fn outputs(&self, io: &Io, y: &mut [f64]) {
         let xv = io.u[0];
         let open_ab = self.w * (xv + self.lap).max(0.0);
@@ -167,6 +168,7 @@ impl Block for DirectionalValve43 {
     fn init(&self, x: &mut [f64], _d: &mut [f64]) {
         x[0] = self.xs0;
     }
+    #[inline(always)]
     fn outputs(&self, io: &Io, y: &mut [f64]) {
         let xs = io.x[0].clamp(-1.0, 1.0);
         let o = 1.0 - xs.abs();
@@ -181,6 +183,7 @@ impl Block for DirectionalValve43 {
         bridge(&self.law, a, io.u[1], io.u[2], io.u[3], io.u[4], y);
         y[4] = io.x[0];
     }
+    #[inline(always)]
     fn derivatives(&self, io: &Io, dx: &mut [f64]) {
         dx[0] = (io.u[0].clamp(-1.0, 1.0) - io.x[0]) / self.tau;
     }
@@ -251,6 +254,7 @@ pub struct ServoValve43 {
 }
 
 impl Block for ServoValve43 {
+    #[inline(always)]
     fn outputs(&self, io: &Io, y: &mut [f64]) {
         let xv = io.x[0].clamp(-self.x_vmax, self.x_vmax);
         let a = EdgeAreas {
@@ -262,6 +266,7 @@ impl Block for ServoValve43 {
         bridge(&self.law, a, io.u[1], io.u[2], io.u[3], io.u[4], y);
         y[4] = xv;
     }
+    #[inline(always)]
     fn derivatives(&self, io: &Io, dx: &mut [f64]) {
         let target = self.x_vmax * io.u[0].clamp(-1.0, 1.0);
         let w = self.omega_h;
@@ -331,6 +336,7 @@ mod tests {
         }
     }
 
+    #[inline(always)]
     fn eval(h: &Harness, xv: f64, pa: f64, pb: f64) -> Vec<f64> {
         h.outputs(&[xv, PS, 0.0, pa, pb])
     }

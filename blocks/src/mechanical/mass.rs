@@ -107,6 +107,7 @@ struct Accel {
 }
 
 impl Mass {
+    #[inline(always)]
     fn eval(&self, u: &[f64], x: &[f64]) -> Accel {
         let (f, f_ext) = (u[0], u[1]);
         let v = x[1];
@@ -148,11 +149,13 @@ impl Block for Mass {
         d[0] = 0.0;
     }
 
+    #[inline(always)]
     fn outputs(&self, io: &Io, y: &mut [f64]) {
         y[0] = io.x[0];
         y[1] = io.x[1];
     }
 
+    #[inline(always)]
     fn derivatives(&self, io: &Io, dx: &mut [f64]) {
         let a = self.eval(io.u, io.x);
         if io.d[0] != 0.0 {

@@ -1,7 +1,7 @@
 //! Sensors: a generic transducer with gain, offset, first-order lag, seeded noise and
 //! quantisation (LVDT, pressure transducer, linear encoder).
 
-mod transducer;
+pub mod transducer;
 
 pub use transducer::Sensor;
 

@@ -31,6 +31,7 @@ pub struct Sensor {
 }
 
 impl Block for Sensor {
+    #[inline(always)]
     fn outputs(&self, io: &Io, y: &mut [f64]) {
         let xm = if self.lag { io.x[0] } else { io.u[0] };
         let mut v = self.gain * xm + self.offset;
@@ -43,6 +44,7 @@ impl Block for Sensor {
         }
         y[0] = v;
     }
+    #[inline(always)]
     fn derivatives(&self, io: &Io, dx: &mut [f64]) {
         if self.lag {
             dx[0] = (io.u[0] - io.x[0]) / self.tau;

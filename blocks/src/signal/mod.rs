@@ -3,10 +3,10 @@
 //! delay/sampling blocks (transport delay, zero-order hold, unit delay).
 
 pub mod common;
-mod delay;
-mod lookup;
-mod math;
-mod nonlinear;
+pub mod delay;
+pub mod lookup;
+pub mod math;
+pub mod nonlinear;
 
 pub use delay::{TransportDelay, UnitDelay, Zoh};
 pub use lookup::{Lookup1d, Lookup2d};

@@ -1,10 +1,10 @@
 //! Signal sources: constant, step, ramp, sine, square, log/linear chirp, the seeded
 //! random pulse train of seed 002 and the playback of a (t, value) table.
 
-mod basic;
-mod playback;
-mod pulse;
-mod sweep;
+pub mod basic;
+pub mod playback;
+pub mod pulse;
+pub mod sweep;
 
 pub use basic::{Constant, Ramp, Sine, Square, Step};
 pub use playback::Playback;

@@ -1,0 +1,117 @@
+//! Generated kernels: the committed ddv_actuator kernel is what `codegen` writes today,
+//! it reproduces the interpreted engine bit for bit (fixed step and stiff, end-stop
+//! events included), and a kernel is refused by a model of another structure.
+
+use servoscope_engine::codegen::kernel_source;
+use servoscope_engine::experiment::{run_compiled, Model};
+use servoscope_engine::expr::Scope;
+use servoscope_engine::io::Table;
+use servoscope_engine::synth::reference_inputs;
+use servoscope_engine::Compiled;
+use std::path::Path;
+
+#[rustfmt::skip]
+#[path = "../benches/kernels/ddv_actuator.rs"]
+mod ddv_kernel;
+
+const MODEL: &str = "models/ddv_actuator.ron";
+const KERNEL: &str = "benches/kernels/ddv_actuator.rs";
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn ddv() -> Model {
+    Model::load(&root().join(MODEL)).unwrap()
+}
+
+fn compiled(model: &Model) -> Compiled {
+    model
+        .compile(&servoscope_blocks::registry(), &Scope::new())
+        .unwrap()
+}
+
+#[test]
+fn committed_kernel_is_current() {
+    let source = kernel_source(&compiled(&ddv()), "ddv_actuator", MODEL).unwrap();
+    let committed = std::fs::read_to_string(root().join(KERNEL)).unwrap();
+    assert!(
+        source == committed,
+        "{KERNEL} is stale: regenerate it with `servoscope codegen {MODEL} -o {KERNEL}`"
+    );
+}
+
+/// A command beyond the end stop at +-0.05 m: the piston hits it, stays and leaves.
+fn into_the_stop() -> Table {
+    let time: Vec<f64> = (0..=1400).map(|k| k as f64 * 1e-3).collect();
+    let x_cmd = time
+        .iter()
+        .map(|&t| if t < 1.0 { 0.08 } else { -0.01 })
+        .collect();
+    let f_load = vec![0.0; time.len()];
+    Table::from_si(
+        "stop.csv",
+        time,
+        [("x_cmd".to_string(), x_cmd), ("f_load".to_string(), f_load)]
+            .into_iter()
+            .collect(),
+    )
+}
+
+#[test]
+fn kernel_reproduces_the_interpreted_engine() {
+    let model = ddv();
+    let runs = [
+        ("rk4", reference_inputs("sweep_small").unwrap()),
+        ("rk4", into_the_stop()),
+        ("stiff", reference_inputs("step_large").unwrap()),
+        ("stiff", into_the_stop()),
+    ];
+    for (solver, table) in runs {
+        let mut sim = model.diagram.simulation.clone();
+        sim.solver = solver.into();
+        sim.dt = (solver == "rk4").then_some(1.0 / 12000.0);
+        let interpreted =
+            run_compiled(&mut compiled(&model), &table, &sim, &[], &mut |_| true).unwrap();
+        let mut c = compiled(&model);
+        c.attach_kernel(Box::new(ddv_kernel::DdvActuator)).unwrap();
+        assert!(c.has_kernel());
+        let generated = run_compiled(&mut c, &table, &sim, &[], &mut |_| true).unwrap();
+        let what = format!("{solver} on {}", table.source);
+        assert_eq!(interpreted.time, generated.time, "{what}");
+        assert_eq!(interpreted.values, generated.values, "{what}");
+        assert_eq!(interpreted.stats.events, generated.stats.events, "{what}");
+        if table.source == "stop.csv" {
+            let x = generated.channel("x").unwrap();
+            let top = x.iter().fold(f64::MIN, |m, &v| m.max(v));
+            assert!((top - 0.05).abs() < 1e-6, "{what}: stops at {top}");
+            assert!(generated.stats.events >= 1, "{what}: no event");
+        }
+    }
+}
+
+#[test]
+fn kernel_of_another_structure_is_refused() {
+    // A sensor lag adds a state: every buffer after it moves.
+    let text = std::fs::read_to_string(root().join(MODEL)).unwrap();
+    let lagged = text.replace(
+        r#""sensor": (kind: "sensor", params: {"quantity": "position"})"#,
+        r#""sensor": (kind: "sensor", params: {"quantity": "position", "tau": 0.01})"#,
+    );
+    assert_ne!(lagged, text, "the sensor line of {MODEL} changed");
+    let mut c = compiled(&Model::from_text(&lagged, "lagged.ron").unwrap());
+    let err = c
+        .attach_kernel(Box::new(ddv_kernel::DdvActuator))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("another structure"), "{err}");
+    assert!(err.contains("servoscope codegen"), "{err}");
+    assert!(!c.has_kernel());
+    // Parameter values are not structure: another mass and gain keep the kernel.
+    let heavier = text
+        .replace(r#""M": (value: 20.0"#, r#""M": (value: 24.0"#)
+        .replace(r#""Kp": (value: 4000.0"#, r#""Kp": (value: 3000.0"#);
+    assert_ne!(heavier, text);
+    let mut c = compiled(&Model::from_text(&heavier, "heavier.ron").unwrap());
+    c.attach_kernel(Box::new(ddv_kernel::DdvActuator)).unwrap();
+}
