@@ -146,14 +146,15 @@ pub struct Compiled {
     pub(crate) kernel: Option<Box<dyn Kernel>>,
 }
 
-/// The point of the last complete output evaluation and, with a kernel (which computes
-/// them with the outputs), the derivatives there. Its buffers are kept: evaluating
-/// allocates nothing.
+/// The point of the last complete output evaluation and, when a kernel computed them
+/// with the outputs for `eval_outputs`, the derivatives there. Its buffers are kept:
+/// evaluating allocates nothing.
 pub(crate) struct Evaluated {
     pub(crate) valid: bool,
     t: f64,
     x: Vec<f64>,
     dx: Vec<f64>,
+    has_dx: bool,
 }
 
 impl Evaluated {
@@ -163,12 +164,13 @@ impl Evaluated {
             t: 0.0,
             x: vec![0.0; n],
             dx: vec![0.0; n],
+            has_dx: false,
         }
     }
     /// Is (t, x) the evaluated point, bit for bit (a block may tell -0.0 from 0.0)? If
     /// not, it becomes the point being evaluated, still invalid: the caller validates it
     /// once the evaluation succeeded. One pass compares and copies.
-    #[inline]
+    #[inline(always)]
     fn hit_or_record(&mut self, t: f64, x: &[f64]) -> bool {
         if x.len() != self.x.len() {
             self.x.resize(x.len(), 0.0);
@@ -185,6 +187,7 @@ impl Evaluated {
         }
         self.t = t;
         self.valid = false;
+        self.has_dx = false;
         false
     }
 }
@@ -321,6 +324,7 @@ impl Compiled {
                 &mut self.signals,
                 &mut self.evaluated.dx,
             );
+            self.evaluated.has_dx = true;
         } else {
             self.eval_schedule(t, x)?;
         }
@@ -368,11 +372,11 @@ impl Compiled {
         if let Some(k) = &self.kernel {
             let blocks = Blocks::new(&self.blocks, &self.types);
             let e = &mut self.evaluated;
-            if e.hit_or_record(t, x) {
+            if e.hit_or_record(t, x) && e.has_dx {
                 copy(dx, &e.dx);
             } else {
+                // (a point evaluated again only recomputes the same outputs)
                 k.eval(&blocks, t, x, &self.d, &mut self.signals, dx);
-                copy(&mut e.dx, dx);
                 e.valid = true;
             }
         } else {

@@ -141,7 +141,7 @@ impl<'a> System<'a> {
         }
     }
 
-    #[inline]
+    #[inline(always)]
     fn set_inputs(&mut self, t: f64) {
         for &k in &self.varying {
             if let Some(s) = &mut self.inputs.series[k] {
