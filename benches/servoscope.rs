@@ -178,11 +178,21 @@ fn bench_stiff_six_experiments() {
             run_compiled(&mut c, &e.table, &sim, &[], &mut |_| true).unwrap();
         }
     });
+    let with_kernel = best_of(3, || {
+        for e in &exps {
+            let mut c = model.compile(&reg, &Scope::new()).unwrap();
+            c.attach_kernel(Box::new(ddv_kernel::DdvActuator)).unwrap();
+            run_compiled(&mut c, &e.table, &sim, &[], &mut |_| true).unwrap();
+        }
+    });
     println!("2. ddv_actuator, default stiff solver, six reference experiments ({total_sim:.1} s simulated)");
     println!(
-        "   {:.3} s in total (target < 0.2 s), {:.0}x faster than real time",
+        "   {:.3} s in total (target < 0.2 s), {:.0}x faster than real time; with the generated \
+         kernel {:.3} s (ratio to interpreted {:.2})",
         t,
-        total_sim / t
+        total_sim / t,
+        with_kernel,
+        with_kernel / t
     );
 }
 
