@@ -15,6 +15,7 @@
 use servoscope_engine::diagram::{BlockDef, Diagram, Wire};
 use servoscope_engine::experiment::{run_compiled, Experiment, Model};
 use servoscope_engine::expr::Scope;
+use servoscope_engine::kernel::Kernel;
 use servoscope_engine::synth::{reference_inputs, REFERENCE_EXPERIMENTS};
 use servoscope_engine::Series;
 use std::time::Instant;
@@ -23,6 +24,10 @@ use std::time::Instant;
 #[rustfmt::skip]
 #[path = "kernels/ddv_actuator.rs"]
 mod ddv_kernel;
+/// `servoscope codegen models/fbw_tandem_dirito_m5.ron -o benches/kernels/fbw_tandem_dirito_m5.rs`
+#[rustfmt::skip]
+#[path = "kernels/fbw_tandem_dirito_m5.rs"]
+mod tandem_kernel;
 
 fn ddv() -> Model {
     Model::load(std::path::Path::new(concat!(
@@ -206,17 +211,22 @@ fn model(file: &str) -> Model {
 }
 
 /// Runs `model` from 0 to `t_end` with `sim`, `x_cmd` (if the model has inputs) from
-/// `cmd`, outputs every millisecond; returns the wall time and the `x` channel.
+/// `cmd`, outputs every millisecond, on `kernel` if given; returns the wall time and the
+/// `x` channel.
 fn timed_run(
     model: &Model,
     sim: &servoscope_engine::diagram::Simulation,
     t_end: f64,
     cmd: Option<Series>,
+    kernel: Option<&dyn Fn() -> Box<dyn Kernel>>,
 ) -> (f64, Vec<f64>) {
     let reg = servoscope_blocks::registry();
     let mut x = Vec::new();
     let wall = best_of(3, || {
         let mut c = model.compile(&reg, &Scope::new()).unwrap();
+        if let Some(kernel) = kernel {
+            c.attach_kernel(kernel()).unwrap();
+        }
         let mut inputs = servoscope_engine::Inputs::none(&c);
         if let Some(cmd) = &cmd {
             inputs.series[0] = Some(cmd.clone());
@@ -250,7 +260,10 @@ fn bench_tandem_m5() {
         .iter()
         .map(|t| 1e-3 * (std::f64::consts::TAU * 2.0 * t).sin())
         .collect();
-    let (wall, x) = timed_run(&m, &sim, t_end, Some(Series::new(t, v)));
+    let cmd = Series::new(t, v);
+    let (wall, x) = timed_run(&m, &sim, t_end, Some(cmd.clone()), None);
+    let kernel = || Box::new(tandem_kernel::FbwTandemDiritoM5) as Box<dyn Kernel>;
+    let (wall_kernel, x_kernel) = timed_run(&m, &sim, t_end, Some(cmd), Some(&kernel));
     let amp = x[x.len() / 2..].iter().fold(0.0f64, |a, v| a.max(v.abs()));
     println!("3. Di Rito tandem Model 5 (all effects), RK4 12 kHz, {t_end} s at 2 Hz, 5 % stroke");
     println!(
@@ -258,6 +271,14 @@ fn bench_tandem_m5() {
         wall * 1e3,
         t_end / wall,
         amp * 1e3
+    );
+    println!(
+        "   with its generated kernel {:.1} ms: {:.0}x real time (ratio to interpreted {:.2}); \
+         same answer: {}",
+        wall_kernel * 1e3,
+        t_end / wall_kernel,
+        wall_kernel / wall,
+        x == x_kernel
     );
 }
 
@@ -278,12 +299,12 @@ fn bench_hopsan() {
     let t_end = sim.t_end;
     sim.rtol = 1e-9;
     sim.atol = 1e-9;
-    let (t_conv, converged) = timed_run(&m, &sim, t_end, None);
+    let (t_conv, converged) = timed_run(&m, &sim, t_end, None, None);
     println!("4. Hopsan Position Servo, {t_end} s: time to Hopsan's 1e-4 s accuracy ({:.2} % NRMSE against the converged answer, which took {:.1} ms)", HOPSAN_1E4_ERROR * 100.0, t_conv * 1e3);
     for tol in [1e-2, 3e-3, 1e-3, 3e-4, 1e-4, 3e-5, 1e-5, 1e-6] {
         sim.rtol = tol;
         sim.atol = tol;
-        let (wall, x) = timed_run(&m, &sim, t_end, None);
+        let (wall, x) = timed_run(&m, &sim, t_end, None, None);
         let e = nrmse(&converged, &x);
         if e <= HOPSAN_1E4_ERROR {
             println!(

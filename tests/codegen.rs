@@ -1,6 +1,7 @@
-//! Generated kernels: the committed ddv_actuator kernel is what `codegen` writes today,
-//! it reproduces the interpreted engine bit for bit (fixed step and stiff, end-stop
-//! events included), and a kernel is refused by a model of another structure.
+//! Generated kernels: the committed kernels (the reference actuator, the Di Rito tandem
+//! Model 5) are what `codegen` writes today, they reproduce the interpreted engine bit
+//! for bit (fixed step and stiff, end-stop events and a transport delay included), and a
+//! kernel is refused by a model of another structure.
 
 use servoscope_engine::codegen::kernel_source;
 use servoscope_engine::experiment::{run_compiled, Model};
@@ -13,9 +14,18 @@ use std::path::Path;
 #[rustfmt::skip]
 #[path = "../benches/kernels/ddv_actuator.rs"]
 mod ddv_kernel;
+#[rustfmt::skip]
+#[path = "../benches/kernels/fbw_tandem_dirito_m5.rs"]
+mod tandem_kernel;
 
 const MODEL: &str = "models/ddv_actuator.ron";
-const KERNEL: &str = "benches/kernels/ddv_actuator.rs";
+const KERNELS: [(&str, &str); 2] = [
+    ("ddv_actuator", "benches/kernels/ddv_actuator.rs"),
+    (
+        "fbw_tandem_dirito_m5",
+        "benches/kernels/fbw_tandem_dirito_m5.rs",
+    ),
+];
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -32,13 +42,17 @@ fn compiled(model: &Model) -> Compiled {
 }
 
 #[test]
-fn committed_kernel_is_current() {
-    let source = kernel_source(&compiled(&ddv()), "ddv_actuator", MODEL).unwrap();
-    let committed = std::fs::read_to_string(root().join(KERNEL)).unwrap();
-    assert!(
-        source == committed,
-        "{KERNEL} is stale: regenerate it with `servoscope codegen {MODEL} -o {KERNEL}`"
-    );
+fn committed_kernels_are_current() {
+    for (name, kernel) in KERNELS {
+        let model = format!("models/{name}.ron");
+        let m = Model::load(&root().join(&model)).unwrap();
+        let source = kernel_source(&compiled(&m), name, &model).unwrap();
+        let committed = std::fs::read_to_string(root().join(kernel)).unwrap();
+        assert!(
+            source == committed,
+            "{kernel} is stale: regenerate it with `servoscope codegen {model} -o {kernel}`"
+        );
+    }
 }
 
 /// A command beyond the end stop at +-0.05 m: the piston hits it, stays and leaves.
@@ -88,6 +102,33 @@ fn kernel_reproduces_the_interpreted_engine() {
             assert!(generated.stats.events >= 1, "{what}: no event");
         }
     }
+}
+
+#[test]
+fn tandem_kernel_reproduces_the_interpreted_engine() {
+    let model = Model::load(&root().join("models/fbw_tandem_dirito_m5.ron")).unwrap();
+    let time: Vec<f64> = (0..=1000).map(|k| k as f64 * 1e-3).collect();
+    let x_cmd = time
+        .iter()
+        .map(|t| 1e-3 * (std::f64::consts::TAU * 2.0 * t).sin())
+        .collect();
+    let table = Table::from_si(
+        "sine.csv",
+        time,
+        [("x_cmd".to_string(), x_cmd)].into_iter().collect(),
+    );
+    let mut sim = model.diagram.simulation.clone();
+    sim.solver = "rk4".into();
+    sim.dt = Some(1.0 / 12000.0);
+    let interpreted =
+        run_compiled(&mut compiled(&model), &table, &sim, &[], &mut |_| true).unwrap();
+    let mut c = compiled(&model);
+    c.attach_kernel(Box::new(tandem_kernel::FbwTandemDiritoM5))
+        .unwrap();
+    let generated = run_compiled(&mut c, &table, &sim, &[], &mut |_| true).unwrap();
+    assert_eq!(interpreted.values, generated.values);
+    let x = generated.channel("x").unwrap();
+    assert!(x.iter().any(|v| v.abs() > 5e-4), "the ram moves");
 }
 
 #[test]
