@@ -126,24 +126,26 @@ fn bench_rk4_against_hand_written() {
     let mut sim = model.diagram.simulation.clone();
     sim.solver = "rk4".into();
     sim.dt = Some(h);
-    let mut x_engine = Vec::new();
-    let engine = best_of(5, || {
-        let mut c = model.compile(&reg, &Scope::new()).unwrap();
-        let tr = run_compiled(&mut c, &table, &sim, &[], &mut |_| true).unwrap();
-        x_engine = tr.channel("x").unwrap().to_vec();
-    });
-    let mut x_kernel = Vec::new();
-    let kernel = best_of(5, || {
-        let mut c = model.compile(&reg, &Scope::new()).unwrap();
-        c.attach_kernel(Box::new(ddv_kernel::DdvActuator)).unwrap();
-        let tr = run_compiled(&mut c, &table, &sim, &[], &mut |_| true).unwrap();
-        x_kernel = tr.channel("x").unwrap().to_vec();
-    });
-    let mut x_hand = Vec::new();
-    let hand = best_of(5, || {
-        let mut s = Series::new(table.time.clone(), table.column("x_cmd").unwrap().to_vec());
-        x_hand = hand_written(&mut s, 8.0, h);
-    });
+    let (mut x_engine, mut x_kernel, mut x_hand) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut engine, mut kernel, mut hand) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+    // Interleaved, so that the three see the same machine; the best of seven each.
+    for _ in 0..7 {
+        engine = engine.min(best_of(1, || {
+            let mut c = model.compile(&reg, &Scope::new()).unwrap();
+            let tr = run_compiled(&mut c, &table, &sim, &[], &mut |_| true).unwrap();
+            x_engine = tr.channel("x").unwrap().to_vec();
+        }));
+        kernel = kernel.min(best_of(1, || {
+            let mut c = model.compile(&reg, &Scope::new()).unwrap();
+            c.attach_kernel(Box::new(ddv_kernel::DdvActuator)).unwrap();
+            let tr = run_compiled(&mut c, &table, &sim, &[], &mut |_| true).unwrap();
+            x_kernel = tr.channel("x").unwrap().to_vec();
+        }));
+        hand = hand.min(best_of(1, || {
+            let mut s = Series::new(table.time.clone(), table.column("x_cmd").unwrap().to_vec());
+            x_hand = hand_written(&mut s, 8.0, h);
+        }));
+    }
     let diff = x_engine
         .iter()
         .zip(&x_hand)
