@@ -21,12 +21,12 @@ pub fn kernel_source(c: &Compiled, model: &str, origin: &str) -> Result<String, 
             l.names
         )));
     }
-    if let Some((b, ty)) = c
-        .blocks
-        .iter()
-        .map(|b| b.rust_type())
-        .enumerate()
-        .find(|(_, ty)| ty.contains('{'))
+    if let Some((b, ty)) =
+        c.ev.blocks
+            .iter()
+            .map(|b| b.rust_type())
+            .enumerate()
+            .find(|(_, ty)| ty.contains('{'))
     {
         return Err(Error::Compile(format!(
             "codegen: block '{}' has a type without a name ({ty})",
@@ -34,7 +34,7 @@ pub fn kernel_source(c: &Compiled, model: &str, origin: &str) -> Result<String, 
         )));
     }
     let name = struct_name(model);
-    let (nx, nd, ns) = (c.x0.len(), c.d.len(), c.signals.len());
+    let (nx, nd, ns) = (c.x0.len(), c.ev.d.len(), c.ev.signals.len());
     let mut out = String::new();
     let w = &mut out;
     let _ = write!(
@@ -83,7 +83,7 @@ pub const PLAN: &str = \"\\
 fn outputs(w: &mut String, c: &Compiled) {
     for step in &c.schedule {
         let Step::Block(b) = *step else { continue };
-        let s = &c.slots[b];
+        let s = &c.ev.slots[b];
         call(
             w,
             c,
@@ -102,7 +102,7 @@ fn derivatives(w: &mut String, c: &Compiled) {
         "        let dx: &mut [f64; {nx}] = dx.try_into().expect(PLANNED);"
     );
     for &b in &c.with_states {
-        let s = &c.slots[b];
+        let s = &c.ev.slots[b];
         call(
             w,
             c,
@@ -126,8 +126,8 @@ fn buffers(w: &mut String, nx: usize, nd: usize, ns: usize) {
 
 /// One block method called with its inputs read straight from the signal buffer.
 fn call(w: &mut String, c: &Compiled, b: usize, method: &str, target: &str) {
-    let s = &c.slots[b];
-    let u: Vec<String> = c.input_map[s.inputs.clone()]
+    let s = &c.ev.slots[b];
+    let u: Vec<String> = c.ev.input_map[s.inputs.clone()]
         .iter()
         .map(|k| format!("s[{k}]"))
         .collect();
@@ -141,7 +141,7 @@ fn call(w: &mut String, c: &Compiled, b: usize, method: &str, target: &str) {
 ",
         c.info[b].path,
         c.info[b].kind,
-        c.blocks[b].rust_type(),
+        c.ev.blocks[b].rust_type(),
         u.join(", "),
         range(&s.states),
         range(&s.discrete),

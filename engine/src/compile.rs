@@ -3,12 +3,14 @@
 //! the algebraic loops (strongly connected components of the feedthrough graph).
 //! Every error names the file, the block path and the port.
 
+use crate::algebraic_loop::Newton;
 use crate::block::{Block, Built, SampleTime};
 use crate::compiled::{
     AlgebraicLoop, BlockInfo, Compiled, Evaluated, OutSignal, RootInput, Slot, Step,
 };
 use crate::diagram::{Diagram, ParamValue, Parameter};
 use crate::error::{Error, Result};
+use crate::evaluator::Evaluator;
 use crate::expr::{eval, Scope};
 use crate::load::{line_of, load_diagram};
 use crate::params::Params;
@@ -688,18 +690,6 @@ pub fn compile(
         }
     }
     rates.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let max_in = fl
-        .blocks
-        .iter()
-        .map(|b| b.built.spec.inputs.len())
-        .max()
-        .unwrap_or(0);
-    let max_out = fl
-        .blocks
-        .iter()
-        .map(|b| b.built.spec.outputs.len())
-        .max()
-        .unwrap_or(0);
     let mut signals = vec![0.0; signal_names.len()];
     for r in &fl.roots {
         signals[r.slot] = r.default;
@@ -713,20 +703,14 @@ pub fn compile(
     let mut compiled = Compiled {
         types: crate::kernel::block_types(&blocks),
         kernel: None,
-        blocks,
+        ev: Evaluator::new(blocks, slots, input_map, signals, d0),
         info,
-        slots,
-        input_map,
         input_direct,
         schedule,
         loops,
-        signals,
         signal_names,
         signal_quantity,
-        scratch_u: vec![0.0; max_in],
-        scratch_y: vec![0.0; max_out],
         x0,
-        d: d0,
         state_scale,
         state_names,
         inputs: fl.roots,
@@ -810,7 +794,8 @@ fn plan_loop(
                     .map(|&b| blocks[b].path.as_str())
                     .collect::<Vec<_>>()
                     .join(" -> ");
-                return Ok(AlgebraicLoop::new(
+                return Ok(AlgebraicLoop {
+                    work: Newton::new(unknowns.len()),
                     order,
                     torn,
                     constraint,
@@ -818,7 +803,7 @@ fn plan_loop(
                     scale,
                     residual_scale,
                     names,
-                ));
+                });
             }
             Err(cycle) => {
                 let start = sub[cycle.node_id()];

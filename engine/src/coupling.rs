@@ -44,14 +44,15 @@ impl Compiled {
     /// nothing.
     pub fn jacobian_structure(&self) -> JacobianStructure {
         let n = self.n_states();
-        let n_blocks = self.slots.len();
-        let mut producer = vec![None; self.signals.len()];
-        for (b, s) in self.slots.iter().enumerate() {
+        let n_blocks = self.ev.slots.len();
+        let mut producer = vec![None; self.ev.signals.len()];
+        for (b, s) in self.ev.slots.iter().enumerate() {
             for k in s.outputs.clone() {
                 producer[k] = Some(b);
             }
         }
         let own: Vec<StateSet> = self
+            .ev
             .slots
             .iter()
             .map(|s| {
@@ -67,8 +68,9 @@ impl Compiled {
         while changed {
             changed = false;
             for b in 0..n_blocks {
-                for k in self.slots[b].inputs.clone() {
-                    if let (true, Some(p)) = (self.input_direct[k], producer[self.input_map[k]]) {
+                for k in self.ev.slots[b].inputs.clone() {
+                    if let (true, Some(p)) = (self.input_direct[k], producer[self.ev.input_map[k]])
+                    {
                         if p != b {
                             let from = out[p].clone();
                             changed |= out[b].union(&from);
@@ -78,13 +80,13 @@ impl Compiled {
             }
         }
         let mut cols: Vec<Vec<usize>> = vec![Vec::new(); n];
-        for (b, s) in self.slots.iter().enumerate() {
+        for (b, s) in self.ev.slots.iter().enumerate() {
             if s.states.is_empty() {
                 continue;
             }
             let mut deps = own[b].clone();
             for k in s.inputs.clone() {
-                if let Some(p) = producer[self.input_map[k]] {
+                if let Some(p) = producer[self.ev.input_map[k]] {
                     deps.union(&out[p]);
                 }
             }

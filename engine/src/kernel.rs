@@ -73,15 +73,15 @@ pub fn plan(c: &Compiled) -> String {
         p,
         "states {} discrete {} signals {}",
         c.x0.len(),
-        c.d.len(),
-        c.signals.len()
+        c.ev.d.len(),
+        c.ev.signals.len()
     );
-    for (i, (b, s)) in c.blocks.iter().zip(&c.slots).enumerate() {
+    for (i, (b, s)) in c.ev.blocks.iter().zip(&c.ev.slots).enumerate() {
         let _ = writeln!(
             p,
             "block {i} {} u{:?} x{:?} d{:?} y{:?}",
             b.rust_type(),
-            &c.input_map[s.inputs.clone()],
+            &c.ev.input_map[s.inputs.clone()],
             s.states,
             s.discrete,
             s.outputs

@@ -5,6 +5,7 @@
 //! [`trace::Trace`]; the analysis functions compare traces with measurements.
 //! The engine knows no block: the `blocks` crate fills a [`registry::Registry`].
 
+mod algebraic_loop;
 pub mod analysis;
 pub mod block;
 pub mod codegen;
@@ -14,6 +15,7 @@ mod coupling;
 pub mod diagram;
 pub mod effect;
 pub mod error;
+mod evaluator;
 pub mod experiment;
 pub mod expr;
 pub mod io;

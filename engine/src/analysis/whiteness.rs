@@ -71,7 +71,7 @@ pub fn cross_correlation(u: &[f64], e: &[f64], max_lag: usize) -> Vec<f64> {
 /// The residual whiteness test.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Whiteness {
-    /// Normalised autocorrelation, lags 0..=max_lag (r[0] = 1).
+    /// Normalised autocorrelation, lags 0..=max_lag (`r[0] = 1`).
     pub acf: Vec<f64>,
     /// 99 % confidence bound 2.58/sqrt(N) for a white sequence.
     pub bound: f64,
