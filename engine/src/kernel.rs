@@ -110,20 +110,18 @@ impl Compiled {
                 l.names
             )));
         }
-        let ours = plan(self);
-        if let Some((theirs, mine)) = kernel
-            .plan()
-            .lines()
-            .zip(ours.lines())
-            .find(|(a, b)| a != b)
-            .or_else(|| {
-                let (a, b) = (kernel.plan().lines().count(), ours.lines().count());
-                (a != b).then_some(("(a different number of lines)", ""))
-            })
-        {
+        let (ours, theirs) = (plan(self), kernel.plan());
+        if ours != theirs {
+            let mut ours = ours.lines().chain(std::iter::repeat("(nothing)"));
+            let (expects, has) = theirs
+                .lines()
+                .chain(std::iter::once("(nothing)"))
+                .map(|line| (line, ours.next().unwrap_or_default()))
+                .find(|(a, b)| a != b)
+                .unwrap_or_default();
             return Err(Error::Compile(format!(
-                "the kernel was generated for another structure: it expects '{theirs}', \
-                 the model has '{mine}'; regenerate it with `servoscope codegen`"
+                "the kernel was generated for another structure: it expects '{expects}', \
+                 the model has '{has}'; regenerate it with `servoscope codegen`"
             )));
         }
         self.kernel = Some(kernel);
