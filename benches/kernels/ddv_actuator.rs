@@ -67,6 +67,18 @@ impl Kernel for DdvActuator {
             &mut dx[5..7],
         );
     }
+
+    fn crossings(&self, b: &Blocks, t: f64, x: &[f64], d: &[f64], s: &[f64], g: &mut [f64]) {
+        let x: &[f64; 7] = x.try_into().expect(PLANNED);
+        let d: &[f64; 1] = d.try_into().expect(PLANNED);
+        let s: &[f64; 16] = s.try_into().expect(PLANNED);
+        let g: &mut [f64; 2] = g.try_into().expect(PLANNED);
+        // piston (mass)
+        b.get::<servoscope_blocks::mechanical::mass::Mass>(6).zero_crossings(
+            &Io { t, u: &[s[10], s[15]], x: &x[5..7], d: &d[0..1] },
+            &mut g[0..2],
+        );
+    }
 }
 
 const PLANNED: &str = "the buffers have the lengths of the plan";
@@ -84,4 +96,5 @@ block 6 servoscope_blocks::mechanical::mass::Mass u[10, 15] x5..7 d0..1 y11..13
 block 7 servoscope_blocks::sensors::transducer::Sensor u[11] x7..7 d1..1 y13..14
 schedule 6 7 5 1 4 0
 derivatives [1, 5, 6]
+crossings 2 [0..2]
 ";

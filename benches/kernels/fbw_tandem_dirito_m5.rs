@@ -147,6 +147,13 @@ impl Kernel for FbwTandemDiritoM5 {
             &mut dx[7..11],
         );
     }
+
+    fn crossings(&self, b: &Blocks, t: f64, x: &[f64], d: &[f64], s: &[f64], g: &mut [f64]) {
+        let x: &[f64; 11] = x.try_into().expect(PLANNED);
+        let d: &[f64; 12] = d.try_into().expect(PLANNED);
+        let s: &[f64; 39] = s.try_into().expect(PLANNED);
+        let g: &mut [f64; 0] = g.try_into().expect(PLANNED);
+    }
 }
 
 const PLANNED: &str = "the buffers have the lengths of the plan";
@@ -183,4 +190,5 @@ block 25 servoscope_blocks::signal::math::Product u[4, 35] x11..11 d12..12 y36..
 block 26 servoscope_blocks::signal::math::Gain u[36] x11..11 d12..12 y37..38
 schedule 15 16 13 19 12 14 18 20 4 5 10 11 21 22 24 25 26 0 1 2 3
 derivatives [4, 12, 13, 15]
+crossings 0 []
 ";

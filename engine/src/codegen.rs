@@ -2,7 +2,7 @@
 //! that names every block's type and every buffer index, for the compiler to inline and
 //! check at build time (hardware-in-the-loop and the fastest simulations).
 
-use crate::compiled::{Compiled, Step};
+use crate::compiled::{Compiled, Slot, Step};
 use crate::error::Error;
 use crate::kernel::plan;
 use std::fmt::Write;
@@ -60,9 +60,22 @@ impl Kernel for {name} {{
     fn eval(&self, b: &Blocks, t: f64, x: &[f64], d: &[f64], s: &mut [f64], dx: &mut [f64]) {{
 "
     );
-    buffers(w, nx, nd, ns);
+    buffers(w, nx, nd, ns, "&mut ");
     outputs(w, c);
     derivatives(w, c);
+    let ng = c.n_crossings;
+    let _ = write!(
+        w,
+        "    }}
+
+    fn crossings(&self, b: &Blocks, t: f64, x: &[f64], d: &[f64], s: &[f64], g: &mut [f64]) {{
+"
+    );
+    buffers(w, nx, nd, ns, "&");
+    output_array(w, "g", ng);
+    calls(w, c, &c.with_crossings, "zero_crossings", "g", |s| {
+        &s.crossings
+    });
     let _ = write!(
         w,
         "    }}
@@ -81,45 +94,53 @@ pub const PLAN: &str = \"\\
 
 /// Every scheduled block's outputs, in evaluation order.
 fn outputs(w: &mut String, c: &Compiled) {
-    for step in &c.schedule {
-        let Step::Block(b) = *step else { continue };
-        let s = &c.ev.slots[b];
-        call(
-            w,
-            c,
-            b,
-            "outputs",
-            &format!("&mut s[{}]", range(&s.outputs)),
-        );
-    }
+    let order: Vec<usize> = c
+        .schedule
+        .iter()
+        .filter_map(|step| match *step {
+            Step::Block(b) => Some(b),
+            Step::Loop(_) => None,
+        })
+        .collect();
+    calls(w, c, &order, "outputs", "s", |s| &s.outputs);
 }
 
 /// Every block's state derivatives.
 fn derivatives(w: &mut String, c: &Compiled) {
-    let nx = c.x0.len();
+    output_array(w, "dx", c.x0.len());
+    calls(w, c, &c.with_states, "derivatives", "dx", |s| &s.states);
+}
+
+/// `name` (a `&mut [f64]` argument) as an array of its exact length.
+fn output_array(w: &mut String, name: &str, len: usize) {
     let _ = writeln!(
         w,
-        "        let dx: &mut [f64; {nx}] = dx.try_into().expect(PLANNED);"
+        "        let {name}: &mut [f64; {len}] = {name}.try_into().expect(PLANNED);"
     );
-    for &b in &c.with_states {
-        let s = &c.ev.slots[b];
-        call(
-            w,
-            c,
-            b,
-            "derivatives",
-            &format!("&mut dx[{}]", range(&s.states)),
-        );
+}
+
+/// `method` of each of `blocks`, writing into its part of the array `target`.
+fn calls(
+    w: &mut String,
+    c: &Compiled,
+    blocks: &[usize],
+    method: &str,
+    target: &str,
+    part: fn(&Slot) -> &Range<usize>,
+) {
+    for &b in blocks {
+        let r = range(part(&c.ev.slots[b]));
+        call(w, c, b, method, &format!("&mut {target}[{r}]"));
     }
 }
 
 /// The buffers as arrays of their exact lengths: every index below is checked here, once.
-fn buffers(w: &mut String, nx: usize, nd: usize, ns: usize) {
+fn buffers(w: &mut String, nx: usize, nd: usize, ns: usize, signals: &str) {
     let _ = write!(
         w,
         "        let x: &[f64; {nx}] = x.try_into().expect(PLANNED);
         let d: &[f64; {nd}] = d.try_into().expect(PLANNED);
-        let s: &mut [f64; {ns}] = s.try_into().expect(PLANNED);
+        let s: {signals}[f64; {ns}] = s.try_into().expect(PLANNED);
 "
     );
 }

@@ -319,6 +319,18 @@ impl Compiled {
 
     /// Evaluates the event functions at (t, x) into `g` (outputs must be current).
     pub fn zero_crossings(&mut self, t: f64, x: &[f64], g: &mut [f64]) {
+        if let Some(k) = &self.kernel {
+            let ev = &self.ev;
+            k.crossings(
+                &Blocks::new(&ev.blocks, &self.types),
+                t,
+                x,
+                &ev.d,
+                &ev.signals,
+                g,
+            );
+            return;
+        }
         for &b in &self.with_crossings {
             self.ev.view(b, t, x, |block, io, s| {
                 block.zero_crossings(io, &mut g[s.crossings.clone()])

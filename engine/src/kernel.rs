@@ -23,6 +23,8 @@ pub trait Kernel: Send {
     /// (the constant blocks' outputs are already there), then every block's state
     /// derivatives into `dx`: one pass, so the signals stay in registers.
     fn eval(&self, b: &Blocks, t: f64, x: &[f64], d: &[f64], s: &mut [f64], dx: &mut [f64]);
+    /// The event functions at (t, x) into `g`; the signals are current.
+    fn crossings(&self, b: &Blocks, t: f64, x: &[f64], d: &[f64], s: &[f64], g: &mut [f64]);
 }
 
 /// The compiled model's blocks as a kernel sees them: each by its concrete type.
@@ -97,6 +99,12 @@ pub fn plan(c: &Compiled) -> String {
         .collect();
     let _ = writeln!(p, "schedule {}", order.join(" "));
     let _ = writeln!(p, "derivatives {:?}", c.with_states);
+    let crossings: Vec<_> = c
+        .with_crossings
+        .iter()
+        .map(|&b| &c.ev.slots[b].crossings)
+        .collect();
+    let _ = writeln!(p, "crossings {} {:?}", c.n_crossings, crossings);
     p
 }
 

@@ -174,6 +174,7 @@ impl Block for Mass {
         }
     }
 
+    #[inline(always)]
     fn zero_crossings(&self, io: &Io, g: &mut [f64]) {
         if g.is_empty() {
             return;
