@@ -8,14 +8,8 @@ use std::path::Path;
 
 pub fn codegen(path: &Path, out: &Path) -> Result<()> {
     guard_output(path, out)?;
-    if let Ok(existing) = std::fs::read_to_string(out) {
-        if !existing.starts_with(HEADER) {
-            return Err(Error::Usage(format!(
-                "{}: exists and is not a generated kernel; refusing to overwrite it",
-                out.display()
-            )));
-        }
-    } else if out.exists() {
+    let a_kernel = std::fs::read_to_string(out).is_ok_and(|s| s.starts_with(HEADER));
+    if out.exists() && !a_kernel {
         return Err(Error::Usage(format!(
             "{}: exists and is not a generated kernel; refusing to overwrite it",
             out.display()
