@@ -148,11 +148,20 @@ fn kernel_of_another_structure_is_refused() {
     assert!(err.contains("another structure"), "{err}");
     assert!(err.contains("servoscope codegen"), "{err}");
     assert!(!c.has_kernel());
-    // Parameter values are not structure: another mass and gain keep the kernel.
+    // Parameter values are not structure: another mass and gain keep the kernel, which
+    // reads them from the blocks (the answer is the interpreted one, not the nominal).
     let heavier = text
         .replace(r#""M": (value: 20.0"#, r#""M": (value: 24.0"#)
         .replace(r#""Kp": (value: 4000.0"#, r#""Kp": (value: 3000.0"#);
     assert_ne!(heavier, text);
-    let mut c = compiled(&Model::from_text(&heavier, "heavier.ron").unwrap());
+    let heavier = Model::from_text(&heavier, "heavier.ron").unwrap();
+    let (table, sim) = (into_the_stop(), &heavier.diagram.simulation);
+    let mut c = compiled(&heavier);
     c.attach_kernel(Box::new(ddv_kernel::DdvActuator)).unwrap();
+    let generated = run_compiled(&mut c, &table, sim, &[], &mut |_| true).unwrap();
+    let interpreted =
+        run_compiled(&mut compiled(&heavier), &table, sim, &[], &mut |_| true).unwrap();
+    let nominal = run_compiled(&mut compiled(&ddv()), &table, sim, &[], &mut |_| true).unwrap();
+    assert_eq!(generated.values, interpreted.values);
+    assert_ne!(generated.values, nominal.values);
 }
