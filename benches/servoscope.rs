@@ -49,17 +49,26 @@ fn best_of(n: usize, mut f: impl FnMut()) -> f64 {
 }
 
 /// The reference actuator's equations written out by hand, RK4 at fixed step, inputs
-/// read by linear interpolation, outputs at the 1 kHz sample times.
-fn hand_written(x_cmd: &mut Series, t_end: f64, h: f64) -> Vec<f64> {
-    const PS: f64 = 6.895e6;
-    let (rho, beta, cd, dp_tr, w) = (850.0f64, 1.2e9, 0.67, 1.0e3, 4.0e-3);
-    let (kfs, wn, zeta, tau_p) = (
-        5.0e-5,
-        2.0 * std::f64::consts::PI * 25.0,
-        0.7,
-        1.0 / (2.0 * std::f64::consts::PI * 40.0),
+/// read by linear interpolation, outputs at the 1 kHz sample times. The parameters are
+/// constants the compiler folds into the equations, unless `OPAQUE`: then they are
+/// values known only at run time, as the engine's parameters are (fits change them).
+fn hand_written<const OPAQUE: bool>(x_cmd: &mut Series, t_end: f64, h: f64) -> Vec<f64> {
+    let tau_p = 1.0 / (2.0 * std::f64::consts::PI * 40.0);
+    let nominal = (
+        6.895e6, 850.0f64, 1.2e9, 0.67, 1.0e3, 4.0e-3, 5.0e-5, 25.0, 0.7, tau_p,
     );
-    let (u_max, kp, ap, v0, m, b) = (10.0, 4000.0, 1.3e-3, 8.0e-5, 20.0, 800.0);
+    let (ps, rho, beta, cd, dp_tr, w, kfs, f_n, zeta, tau_p) = if OPAQUE {
+        std::hint::black_box(nominal)
+    } else {
+        nominal
+    };
+    let wn = 2.0 * std::f64::consts::PI * f_n;
+    let nominal = (10.0f64, 4000.0, 1.3e-3, 8.0e-5, 20.0, 800.0);
+    let (u_max, kp, ap, v0, m, b) = if OPAQUE {
+        std::hint::black_box(nominal)
+    } else {
+        nominal
+    };
     let k = cd * (2.0f64 / rho).sqrt();
     let orifice = |a: f64, dp: f64| k * a * dp / (dp * dp + dp_tr * dp_tr).sqrt().sqrt();
     // state: F, xv, vs, pa, pb, x, v
@@ -68,9 +77,9 @@ fn hand_written(x_cmd: &mut Series, t_end: f64, h: f64) -> Vec<f64> {
         let (xv, pa, pb) = (s[1], s[3], s[4]);
         let a = w * xv.abs();
         let (qa, qb) = if xv >= 0.0 {
-            (orifice(a, PS - pa), -orifice(a, pb))
+            (orifice(a, ps - pa), -orifice(a, pb))
         } else {
-            (-orifice(a, pa), orifice(a, PS - pb))
+            (-orifice(a, pa), orifice(a, ps - pb))
         };
         [
             (u - s[0]) / tau_p,
@@ -82,7 +91,7 @@ fn hand_written(x_cmd: &mut Series, t_end: f64, h: f64) -> Vec<f64> {
             (ap * (pa - pb) - b * s[6]) / m,
         ]
     };
-    let mut s = [0.0, 0.0, 0.0, PS / 2.0, PS / 2.0, 0.0, 0.0];
+    let mut s = [0.0, 0.0, 0.0, ps / 2.0, ps / 2.0, 0.0, 0.0];
     let steps = (t_end / h).round() as usize;
     let per_sample = (1e-3 / h).round() as usize;
     let mut out = Vec::with_capacity(steps / per_sample + 1);
@@ -128,6 +137,7 @@ fn bench_rk4_against_hand_written() {
     sim.dt = Some(h);
     let (mut x_engine, mut x_kernel, mut x_hand) = (Vec::new(), Vec::new(), Vec::new());
     let (mut engine, mut kernel, mut hand) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+    let mut hand_opaque = f64::INFINITY;
     // Interleaved, so that the three see the same machine; the best of seven each.
     for _ in 0..7 {
         engine = engine.min(best_of(1, || {
@@ -143,7 +153,11 @@ fn bench_rk4_against_hand_written() {
         }));
         hand = hand.min(best_of(1, || {
             let mut s = Series::new(table.time.clone(), table.column("x_cmd").unwrap().to_vec());
-            x_hand = hand_written(&mut s, 8.0, h);
+            x_hand = hand_written::<false>(&mut s, 8.0, h);
+        }));
+        hand_opaque = hand_opaque.min(best_of(1, || {
+            let mut s = Series::new(table.time.clone(), table.column("x_cmd").unwrap().to_vec());
+            std::hint::black_box(hand_written::<true>(&mut s, 8.0, h));
         }));
     }
     let diff = x_engine
@@ -171,6 +185,13 @@ fn bench_rk4_against_hand_written() {
         8.0 / kernel
     );
     println!("   engine faster than real time: {:.0}x (target >= 150); max |x_engine - x_hand| = {diff:.2e} m", 8.0 / engine);
+    println!(
+        "   (hand-written with its parameters known only at run time, as the engine's are: \
+         {:.1} ms, {:.2} of the folded one; kernel/that {:.2})",
+        hand_opaque * 1e3,
+        hand_opaque / hand,
+        kernel / hand_opaque
+    );
 }
 
 fn bench_stiff_six_experiments() {
