@@ -9,7 +9,7 @@
 //! 3. The Di Rito tandem actuator, Model 5 (all effects), RK4 at 12 kHz.
 //! 4. Hopsan's Position Servo: time to reach the accuracy of Hopsan's 1e-4 s run.
 //! 5. Scaling: one model holding N independent actuators (N = 1, 10, 100), and
-//!    compiling a 10 000-block model.
+//!    compiling a model of over 10 000 blocks (its time and its peak heap).
 //! 6. diagnose on a reference case (when ../shared is present), 1 and 2 threads.
 
 use servoscope_engine::diagram::{BlockDef, Diagram, Wire};
@@ -19,6 +19,11 @@ use servoscope_engine::kernel::Kernel;
 use servoscope_engine::synth::{reference_inputs, REFERENCE_EXPERIMENTS};
 use servoscope_engine::Series;
 use std::time::Instant;
+
+mod peak_memory;
+
+#[global_allocator]
+static HEAP: peak_memory::Counting = peak_memory::Counting;
 
 /// `servoscope codegen models/ddv_actuator.ron -o benches/kernels/ddv_actuator.rs`
 #[rustfmt::skip]
@@ -406,14 +411,19 @@ fn bench_scaling() {
         }
         println!("   N = {n:>3}: {:.1} ms, per actuator {:.2} ms, ratio to N = 1: {:.2} (target within 1.2)", t * 1e3, per * 1e3, per / per1);
     }
-    let m = many(1250); // 8 blocks each: 10 000 blocks
+    let m = many(1250); // 10 blocks each (8 in the actuator): 12 500 blocks
     let t = best_of(1, || {
         let c = m.compile(&reg, &Scope::new()).unwrap();
         assert!(c.blocks().len() >= 10_000);
     });
+    let (c, peak) = peak_memory::peak_growth(|| m.compile(&reg, &Scope::new()).unwrap());
     println!(
-        "5b. compiling a 10 000-block model: {:.3} s (target < 1 s)",
-        t
+        "5b. compiling a model of over 10 000 blocks ({} blocks, {} states): {:.3} s (target < 1 s), \
+         at most {:.1} MB of heap while compiling (target < 200 MB)",
+        c.blocks().len(),
+        c.n_states(),
+        t,
+        peak as f64 / 1e6
     );
 }
 
