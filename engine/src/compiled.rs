@@ -382,11 +382,26 @@ impl Compiled {
     }
 
     /// After an accepted step: updates the `EveryStep` blocks (outputs must be current).
+    /// The evaluation at (t, x) stays valid when no updated block's outputs changed and
+    /// none has continuous states or event functions (a transport delay longer than the
+    /// step): the next step then starts without evaluating again.
     pub fn step_accepted(&mut self, t: f64, x: &mut [f64]) {
+        let mut still_valid = self.evaluated.valid;
         for i in 0..self.every_step.len() {
             let b = self.every_step[i];
             self.call_update(b, t, x, |blk, t, u, x, d| blk.update(t, u, x, d));
+            if still_valid {
+                let s = &self.ev.slots[b];
+                let unchanged_kind = s.states.is_empty() && s.crossings.is_empty();
+                let (now, before) = self.ev.trial(b, t, x, false);
+                let same = now
+                    .iter()
+                    .zip(before)
+                    .all(|(a, b)| a.to_bits() == b.to_bits());
+                still_valid = unchanged_kind && same;
+            }
         }
+        self.evaluated.valid = still_valid;
     }
 
     pub fn has_every_step(&self) -> bool {

@@ -201,9 +201,28 @@ fn discrete_p(p: &Params) -> ParamResult<Built> {
     Ok(Built::new(spec, DiscreteP(p.number("kp", 1.0)?)))
 }
 
+/// y = the largest input of the accepted steps so far (from 0), updated every step.
+struct RunningMax;
+impl Block for RunningMax {
+    fn outputs(&self, io: &Io, y: &mut [f64]) {
+        y[0] = io.d[0];
+    }
+    fn update(&mut self, _t: f64, u: &[f64], _x: &mut [f64], d: &mut [f64]) {
+        d[0] = d[0].max(u[0]);
+    }
+}
+fn running_max(_: &Params) -> ParamResult<Built> {
+    let spec = BlockSpec::new()
+        .input_lagged("u", Signal)
+        .output("y", Signal)
+        .discrete_states(1)
+        .every_step();
+    Ok(Built::new(spec, RunningMax))
+}
+
 fn registry() -> Registry {
     let mut r = Registry::new();
-    let kinds: [(&'static str, crate::registry::BuildFn); 8] = [
+    let kinds: [(&'static str, crate::registry::BuildFn); 9] = [
         ("constant", constant),
         ("gain", gain),
         ("sub", sub),
@@ -212,6 +231,7 @@ fn registry() -> Registry {
         ("node", node),
         ("stop_mass", stop_mass),
         ("discrete_p", discrete_p),
+        ("running_max", running_max),
     ];
     for (name, build) in kinds {
         r.add(BlockKind {
@@ -647,4 +667,30 @@ fn outputs_are_evaluated_again_when_an_input_or_the_state_changes() {
     let mut dx = [0.0];
     m.derivatives(0.0, &[-0.5], &mut dx).unwrap();
     assert_eq!((y(&m), dx[0]), (5.5, 3.0));
+}
+
+#[test]
+fn an_every_step_update_that_changes_no_output_keeps_the_evaluation() {
+    // x' = u, x(0) = 0; m = the running maximum of x.
+    let mut m = model(
+        r#"(inports: [(name: "u", quantity: signal)], blocks: {"p": (kind: "integrator"),
+        "m": (kind: "running_max")}, wires: [(from: "u", to: ["p.u"]), (from: "p.y", to: ["m.u"])],
+        outports: [(name: "m", from: "m.y")])"#,
+    )
+    .unwrap();
+    let y = |m: &Compiled| m.signal(m.outputs()[0].slot);
+    m.set_input(0, 1.0);
+    m.eval_outputs(0.5, &[0.5]).unwrap();
+    m.step_accepted(0.5, &mut [0.5]);
+    assert!(!m.evaluated.valid, "the maximum rose from 0 to 0.5");
+    m.eval_outputs(0.5, &[0.5]).unwrap();
+    assert_eq!(y(&m), 0.5);
+    m.eval_outputs(0.6, &[0.25]).unwrap();
+    m.step_accepted(0.6, &mut [0.25]);
+    assert!(m.evaluated.valid, "0.25 leaves the maximum at 0.5");
+    m.eval_outputs(0.7, &[0.75]).unwrap();
+    m.step_accepted(0.7, &mut [0.75]);
+    assert!(!m.evaluated.valid, "0.75 raises it");
+    m.eval_outputs(0.7, &[0.75]).unwrap();
+    assert_eq!(y(&m), 0.75);
 }
