@@ -12,6 +12,7 @@ const FAC_MIN: f64 = 0.2;
 const FAC_MAX: f64 = 5.0;
 
 /// `y += h * sum_j coefs[j] * ks[j]` (zero coefficients are skipped).
+#[inline]
 pub(super) fn add_comb(y: &mut [f64], h: f64, coefs: &[f64], ks: &[Vec<f64>]) {
     for (&a, k) in coefs.iter().zip(ks) {
         if a != 0.0 {
@@ -23,8 +24,18 @@ pub(super) fn add_comb(y: &mut [f64], h: f64, coefs: &[f64], ks: &[Vec<f64>]) {
     }
 }
 
-/// `y = x + h * sum_j coefs[j] * ks[j]`.
+/// `y = x + h * sum_j coefs[j] * ks[j]`; with a single nonzero coefficient (most stages
+/// of the classic methods) in one pass, without copying `x` first.
+#[inline]
 pub(super) fn lin_comb(y: &mut [f64], x: &[f64], h: f64, coefs: &[f64], ks: &[Vec<f64>]) {
+    let mut nonzero = coefs.iter().enumerate().filter(|(_, &a)| a != 0.0);
+    if let (Some((j, &a)), None) = (nonzero.next(), nonzero.next()) {
+        let ha = h * a;
+        for ((yi, xi), kj) in y.iter_mut().zip(x).zip(&ks[j]) {
+            *yi = xi + ha * kj;
+        }
+        return;
+    }
     y.copy_from_slice(x);
     add_comb(y, h, coefs, ks);
 }

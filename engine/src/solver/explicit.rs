@@ -1,5 +1,6 @@
 //! Fixed-step explicit Runge-Kutta methods: Euler, Heun, classic RK4 and Bogacki-Shampine 3.
 
+use super::control::{add_comb, lin_comb};
 use super::{OdeSystem, Stepper};
 use crate::error::SimError;
 
@@ -69,23 +70,10 @@ impl Tableau {
 pub struct Explicit {
     tableau: Tableau,
     h: f64,
-    /// The nonzero coefficients of each stage, `(earlier stage, a_ij)`, and of the
-    /// solution, `(stage, b_j)`: combinations skip the zeros of the tableau.
-    rows: Vec<Vec<(usize, f64)>>,
-    weights: Vec<(usize, f64)>,
     /// Stage derivatives, one buffer per stage.
     k: Vec<Vec<f64>>,
     /// Stage state.
     xs: Vec<f64>,
-}
-
-/// The nonzero entries of a coefficient row.
-fn nonzero(row: &[f64]) -> Vec<(usize, f64)> {
-    row.iter()
-        .copied()
-        .enumerate()
-        .filter(|&(_, a)| a != 0.0)
-        .collect()
 }
 
 impl Explicit {
@@ -97,38 +85,10 @@ impl Explicit {
         assert!(s > 0 && tableau.c.len() == s && tableau.a.len() == s);
         assert!(tableau.a.iter().enumerate().all(|(i, row)| row.len() == i));
         Explicit {
-            rows: tableau.a.iter().map(|row| nonzero(row)).collect(),
-            weights: nonzero(&tableau.b),
             tableau,
             h,
             k: vec![vec![0.0; n]; s],
             xs: vec![0.0; n],
-        }
-    }
-}
-
-/// `out = x + h sum_j a_j k_j` over the nonzero `(j, a_j)`: one pass per term, the
-/// common single term without a copy.
-#[inline(always)]
-fn combine(out: &mut [f64], x: &[f64], h: f64, coefs: &[(usize, f64)], k: &[Vec<f64>]) {
-    if let [(j, a)] = *coefs {
-        let ha = h * a;
-        for ((o, xm), kj) in out.iter_mut().zip(x).zip(&k[j]) {
-            *o = xm + ha * kj;
-        }
-    } else {
-        out.copy_from_slice(x);
-        accumulate(out, h, coefs, k);
-    }
-}
-
-/// `y += h sum_j a_j k_j`, one pass per nonzero term.
-#[inline(always)]
-fn accumulate(y: &mut [f64], h: f64, coefs: &[(usize, f64)], k: &[Vec<f64>]) {
-    for &(j, a) in coefs {
-        let ha = h * a;
-        for (yi, kj) in y.iter_mut().zip(&k[j]) {
-            *yi += ha * kj;
         }
     }
 }
@@ -157,16 +117,17 @@ impl Stepper for Explicit {
         } else {
             (self.h, t + self.h)
         };
-        for (i, row) in self.rows.iter().enumerate() {
+        let tab = &self.tableau;
+        for i in 0..tab.stages() {
             let (done, rest) = self.k.split_at_mut(i);
             if i == 0 {
                 sys.rhs(t, x, &mut rest[0])?;
             } else {
-                combine(&mut self.xs, x, h, row, done);
-                sys.rhs(t + self.tableau.c[i] * h, &self.xs, &mut rest[0])?;
+                lin_comb(&mut self.xs, x, h, &tab.a[i], done);
+                sys.rhs(t + tab.c[i] * h, &self.xs, &mut rest[0])?;
             }
         }
-        accumulate(x, h, &self.weights, &self.k);
+        add_comb(x, h, &tab.b, &self.k);
         Ok(t_new)
     }
 
