@@ -9,7 +9,9 @@ use servoscope_engine::expr::Scope;
 use servoscope_engine::io::Table;
 use servoscope_engine::synth::reference_inputs;
 use servoscope_engine::Compiled;
-use std::path::Path;
+
+mod common;
+use common::{ddv, root};
 
 #[rustfmt::skip]
 #[path = "../benches/kernels/ddv_actuator.rs"]
@@ -26,14 +28,6 @@ const KERNELS: [(&str, &str); 2] = [
         "benches/kernels/fbw_tandem_dirito_m5.rs",
     ),
 ];
-
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn ddv() -> Model {
-    Model::load(&root().join(MODEL)).unwrap()
-}
 
 fn compiled(model: &Model) -> Compiled {
     model
