@@ -4,7 +4,7 @@
 
 use crate::compiled::{Compiled, Slot, Step};
 use crate::error::Error;
-use crate::kernel::plan;
+use crate::kernel::{plan, uncovered_loop};
 use std::fmt::Write;
 use std::ops::Range;
 
@@ -15,11 +15,8 @@ pub const HEADER: &str = "//! Evaluation kernel of model";
 /// `DdvActuator`); `origin` names the model file in its header. Models with algebraic
 /// loops are refused.
 pub fn kernel_source(c: &Compiled, model: &str, origin: &str) -> Result<String, Error> {
-    if let Some(l) = c.loops.first() {
-        return Err(Error::Compile(format!(
-            "codegen: generated kernels do not cover algebraic loops yet (loop: {})",
-            l.names
-        )));
+    if let Some(why) = uncovered_loop(c) {
+        return Err(Error::Compile(format!("codegen: {why}")));
     }
     if let Some((b, ty)) =
         c.ev.blocks

@@ -108,15 +108,22 @@ pub fn plan(c: &Compiled) -> String {
     p
 }
 
+/// Why `c` cannot run on a generated kernel: its first algebraic loop, if it has one.
+pub(crate) fn uncovered_loop(c: &Compiled) -> Option<String> {
+    c.loops.first().map(|l| {
+        format!(
+            "generated kernels do not cover algebraic loops yet (loop: {})",
+            l.names
+        )
+    })
+}
+
 impl Compiled {
     /// Runs `kernel` in place of the interpreted schedule from now on. Refuses a kernel
     /// generated for another structure, naming the first difference.
     pub fn attach_kernel(&mut self, kernel: Box<dyn Kernel>) -> Result<(), Error> {
-        if let Some(l) = self.loops.first() {
-            return Err(Error::Compile(format!(
-                "generated kernels do not cover algebraic loops yet (loop: {})",
-                l.names
-            )));
+        if let Some(why) = uncovered_loop(self) {
+            return Err(Error::Compile(why));
         }
         let (ours, theirs) = (plan(self), kernel.plan());
         if ours != theirs {

@@ -324,6 +324,55 @@ fn a_feedthrough_loop_without_states_is_torn_and_solved() {
 }
 
 #[test]
+fn generated_kernels_refuse_an_algebraic_loop() {
+    struct Nothing;
+    impl crate::kernel::Kernel for Nothing {
+        fn plan(&self) -> &'static str {
+            ""
+        }
+        fn eval(
+            &self,
+            _: &crate::kernel::Blocks,
+            _: f64,
+            _: &[f64],
+            _: &[f64],
+            _: &mut [f64],
+            _: &mut [f64],
+        ) {
+        }
+        fn crossings(
+            &self,
+            _: &crate::kernel::Blocks,
+            _: f64,
+            _: &[f64],
+            _: &[f64],
+            _: &[f64],
+            _: &mut [f64],
+        ) {
+        }
+    }
+    let mut m = model(
+        r#"(blocks: {"c": (kind: "constant", params: {"value": 3.0}), "s": (kind: "sub"), "k": (kind: "gain", params: {"k": 4.0})},
+        wires: [(from: "c.y", to: ["s.a"]), (from: "s.y", to: ["k.u"]), (from: "k.y", to: ["s.b"])],
+        outports: [(name: "y", from: "s.y")])"#,
+    )
+    .unwrap();
+    let err = crate::codegen::kernel_source(&m, "loop", "test.ron")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("codegen: generated kernels do not cover algebraic loops yet (loop: "),
+        "{err}"
+    );
+    let err = m.attach_kernel(Box::new(Nothing)).unwrap_err().to_string();
+    assert!(
+        err.contains("generated kernels do not cover algebraic loops yet (loop: "),
+        "{err}"
+    );
+    assert!(!m.has_kernel());
+}
+
+#[test]
 fn end_stop_is_hit_at_the_analytic_time() {
     // x = F t^2 / 2 reaches 0.5 at t = 1 for F = 1
     let text = r#"(blocks: {"m": (kind: "stop_mass", params: {"force": 1.0, "x_max": 0.5})}, outports: [(name: "x", from: "m.x")])"#;
