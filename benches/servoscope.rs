@@ -4,7 +4,8 @@
 //!
 //! 1. ddv_actuator, RK4 at 12 kHz over the 8 s large sweep: the engine, interpreted and
 //!    with its generated kernel (`benches/kernels/`), against a hand-written
-//!    implementation of the same equations (below, bench code only).
+//!    implementation of the same equations (`hand_written.rs`, bench code only); and the
+//!    engine with those hand-written equations as its kernel, the floor of its own cost.
 //! 2. The same model with the default stiff solver over the six reference experiments.
 //! 3. The Di Rito tandem actuator, Model 5 (all effects), RK4 at 12 kHz.
 //! 4. Hopsan's Position Servo: time to reach the accuracy of Hopsan's 1e-4 s run.
@@ -20,6 +21,7 @@ use servoscope_engine::synth::{reference_inputs, REFERENCE_EXPERIMENTS};
 use servoscope_engine::Series;
 use std::time::Instant;
 
+mod hand_written;
 mod peak_memory;
 
 #[global_allocator]
@@ -53,74 +55,6 @@ fn best_of(n: usize, mut f: impl FnMut()) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-/// The reference actuator's equations written out by hand, RK4 at fixed step, inputs
-/// read by linear interpolation, outputs at the 1 kHz sample times. The parameters are
-/// constants the compiler folds into the equations, unless `OPAQUE`: then they are
-/// values known only at run time, as the engine's parameters are (fits change them).
-fn hand_written<const OPAQUE: bool>(x_cmd: &mut Series, t_end: f64, h: f64) -> Vec<f64> {
-    let tau_p = 1.0 / (2.0 * std::f64::consts::PI * 40.0);
-    let nominal = (
-        6.895e6, 850.0f64, 1.2e9, 0.67, 1.0e3, 4.0e-3, 5.0e-5, 25.0, 0.7, tau_p,
-    );
-    let (ps, rho, beta, cd, dp_tr, w, kfs, f_n, zeta, tau_p) = if OPAQUE {
-        std::hint::black_box(nominal)
-    } else {
-        nominal
-    };
-    let wn = 2.0 * std::f64::consts::PI * f_n;
-    let nominal = (10.0f64, 4000.0, 1.3e-3, 8.0e-5, 20.0, 800.0);
-    let (u_max, kp, ap, v0, m, b) = if OPAQUE {
-        std::hint::black_box(nominal)
-    } else {
-        nominal
-    };
-    let k = cd * (2.0f64 / rho).sqrt();
-    let orifice = |a: f64, dp: f64| k * a * dp / (dp * dp + dp_tr * dp_tr).sqrt().sqrt();
-    // state: F, xv, vs, pa, pb, x, v
-    let f = |xc: f64, s: &[f64; 7]| -> [f64; 7] {
-        let u = (kp * (xc - s[5])).clamp(-u_max, u_max);
-        let (xv, pa, pb) = (s[1], s[3], s[4]);
-        let a = w * xv.abs();
-        let (qa, qb) = if xv >= 0.0 {
-            (orifice(a, ps - pa), -orifice(a, pb))
-        } else {
-            (-orifice(a, pa), orifice(a, ps - pb))
-        };
-        [
-            (u - s[0]) / tau_p,
-            s[2],
-            wn * wn * (kfs * s[0] - xv) - 2.0 * zeta * wn * s[2],
-            beta / (v0 + ap * s[5]) * (qa - ap * s[6]),
-            beta / (v0 - ap * s[5]) * (qb + ap * s[6]),
-            s[6],
-            (ap * (pa - pb) - b * s[6]) / m,
-        ]
-    };
-    let mut s = [0.0, 0.0, 0.0, ps / 2.0, ps / 2.0, 0.0, 0.0];
-    let steps = (t_end / h).round() as usize;
-    let per_sample = (1e-3 / h).round() as usize;
-    let mut out = Vec::with_capacity(steps / per_sample + 1);
-    out.push(s[5]);
-    for i in 0..steps {
-        let t = i as f64 * h;
-        let (x0, xm, x1) = (x_cmd.at(t), x_cmd.at(t + 0.5 * h), x_cmd.at(t + h));
-        let k1 = f(x0, &s);
-        let s2: [f64; 7] = std::array::from_fn(|j| s[j] + 0.5 * h * k1[j]);
-        let k2 = f(xm, &s2);
-        let s3: [f64; 7] = std::array::from_fn(|j| s[j] + 0.5 * h * k2[j]);
-        let k3 = f(xm, &s3);
-        let s4: [f64; 7] = std::array::from_fn(|j| s[j] + h * k3[j]);
-        let k4 = f(x1, &s4);
-        for j in 0..7 {
-            s[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
-        }
-        if (i + 1) % per_sample == 0 {
-            out.push(s[5]);
-        }
-    }
-    out
-}
-
 fn reference_experiments() -> Vec<Experiment> {
     REFERENCE_EXPERIMENTS
         .iter()
@@ -140,36 +74,52 @@ fn bench_rk4_against_hand_written() {
     let mut sim = model.diagram.simulation.clone();
     sim.solver = "rk4".into();
     sim.dt = Some(h);
-    let (mut x_engine, mut x_kernel, mut x_hand) = (Vec::new(), Vec::new(), Vec::new());
-    let (mut engine, mut kernel, mut hand) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
-    let mut hand_opaque = f64::INFINITY;
-    // Interleaved, so that the three see the same machine; the best of seven each.
+    // The engine's run on `kernel` (interpreted without): its time and the x channel.
+    let engine_run = |kernel: Option<Box<dyn Kernel>>| {
+        let t = Instant::now();
+        let mut c = model.compile(&reg, &Scope::new()).unwrap();
+        if let Some(k) = kernel {
+            c.attach_kernel(k).unwrap();
+        }
+        let tr = run_compiled(&mut c, &table, &sim, &[], &mut |_| true).unwrap();
+        (t.elapsed().as_secs_f64(), tr.channel("x").unwrap().to_vec())
+    };
+    let hand_run = |opaque: bool| {
+        let mut s = Series::new(table.time.clone(), table.column("x_cmd").unwrap().to_vec());
+        let t = Instant::now();
+        let x = if opaque {
+            hand_written::run::<true>(&mut s, 8.0, h)
+        } else {
+            hand_written::run::<false>(&mut s, 8.0, h)
+        };
+        (t.elapsed().as_secs_f64(), std::hint::black_box(x))
+    };
+    // Interleaved, so that all see the same machine; the best of seven each.
+    let mut best: [(f64, Vec<f64>); 5] = std::array::from_fn(|_| (f64::INFINITY, Vec::new()));
     for _ in 0..7 {
-        engine = engine.min(best_of(1, || {
-            let mut c = model.compile(&reg, &Scope::new()).unwrap();
-            let tr = run_compiled(&mut c, &table, &sim, &[], &mut |_| true).unwrap();
-            x_engine = tr.channel("x").unwrap().to_vec();
-        }));
-        kernel = kernel.min(best_of(1, || {
-            let mut c = model.compile(&reg, &Scope::new()).unwrap();
-            c.attach_kernel(Box::new(ddv_kernel::DdvActuator)).unwrap();
-            let tr = run_compiled(&mut c, &table, &sim, &[], &mut |_| true).unwrap();
-            x_kernel = tr.channel("x").unwrap().to_vec();
-        }));
-        hand = hand.min(best_of(1, || {
-            let mut s = Series::new(table.time.clone(), table.column("x_cmd").unwrap().to_vec());
-            x_hand = hand_written::<false>(&mut s, 8.0, h);
-        }));
-        hand_opaque = hand_opaque.min(best_of(1, || {
-            let mut s = Series::new(table.time.clone(), table.column("x_cmd").unwrap().to_vec());
-            std::hint::black_box(hand_written::<true>(&mut s, 8.0, h));
-        }));
+        let runs = [
+            engine_run(None),
+            engine_run(Some(Box::new(ddv_kernel::DdvActuator))),
+            engine_run(Some(Box::new(hand_written::EquationsKernel(
+                hand_written::Params::nominal(true),
+            )))),
+            hand_run(false),
+            hand_run(true),
+        ];
+        for (b, r) in best.iter_mut().zip(runs) {
+            if r.0 < b.0 {
+                *b = r;
+            }
+        }
     }
-    let diff = x_engine
-        .iter()
-        .zip(&x_hand)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max);
+    let [(engine, x_engine), (kernel, x_kernel), (floor, x_floor), (hand, x_hand), (opaque, _)] =
+        best;
+    let max_diff = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max)
+    };
     println!("1. ddv_actuator RK4 12 kHz, 8 s sweep_large");
     println!(
         "   hand-written {:.1} ms, engine {:.1} ms: ratio engine/hand {:.2} (target <= 1.5)",
@@ -177,25 +127,33 @@ fn bench_rk4_against_hand_written() {
         engine * 1e3,
         engine / hand
     );
-    let kernel_diff = x_kernel
-        .iter()
-        .zip(&x_engine)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max);
     println!(
         "   engine with its generated kernel {:.1} ms: ratio kernel/hand {:.2} (target <= 1.5), \
-         {:.0}x real time; max |x_kernel - x_engine| = {kernel_diff:.1e} m",
+         {:.0}x real time; max |x_kernel - x_engine| = {:.1e} m",
         kernel * 1e3,
         kernel / hand,
-        8.0 / kernel
+        8.0 / kernel,
+        max_diff(&x_kernel, &x_engine)
     );
-    println!("   engine faster than real time: {:.0}x (target >= 150); max |x_engine - x_hand| = {diff:.2e} m", 8.0 / engine);
+    println!(
+        "   engine faster than real time: {:.0}x (target >= 150); max |x_engine - x_hand| = {:.2e} m",
+        8.0 / engine,
+        max_diff(&x_engine, &x_hand)
+    );
     println!(
         "   (hand-written with its parameters known only at run time, as the engine's are: \
          {:.1} ms, {:.2} of the folded one; kernel/that {:.2})",
-        hand_opaque * 1e3,
-        hand_opaque / hand,
-        kernel / hand_opaque
+        opaque * 1e3,
+        opaque / hand,
+        kernel / opaque
+    );
+    println!(
+        "   (the engine's floor: the hand-written equations as its kernel {:.1} ms, ratio to \
+         hand {:.2}; the generated kernel is {:.2} of that; max |x - x_engine| = {:.1e} m)",
+        floor * 1e3,
+        floor / hand,
+        kernel / floor,
+        max_diff(&x_floor, &x_engine)
     );
 }
 
