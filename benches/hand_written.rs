@@ -1,8 +1,8 @@
 //! The reference actuator (ddv_actuator.md) written out by hand: its equations once, then
-//! run two ways. `run` steps them with RK4 in a loop of its own (figure 1's baseline);
-//! `EquationsKernel` hands the same equations to the engine as its kernel, so that the
-//! engine's own cost (driver, stepper, caches, event functions) shows apart from the
-//! blocks'. Bench code only: the engine never uses it.
+//! run two ways. `run` steps them with RK4 in a loop of its own (figure 1's baseline, in
+//! the forms of [`Form`]); `EquationsKernel` hands the same equations to the engine as its
+//! kernel, so that the engine's own cost (driver, stepper, caches, event functions) shows
+//! apart from the blocks'. Bench code only: the engine never uses it.
 
 use servoscope_engine::kernel::{Blocks, Kernel};
 use servoscope_engine::Series;
@@ -95,12 +95,33 @@ impl Params {
     }
 }
 
+/// How the stepping loop sees the equations.
+#[derive(Clone, Copy, PartialEq)]
+pub enum Form {
+    /// Inlined into the loop, the parameters folded into them as constants.
+    Folded,
+    /// Inlined, the parameters known only at run time (as the engine's are: fits change
+    /// them).
+    Opaque,
+    /// Behind a function call the compiler cannot see through, as a model is to its
+    /// solver; parameters as `Opaque`.
+    Called,
+}
+
 /// RK4 at the fixed step `h` from 0 to `t_end`, the command read by linear interpolation;
-/// the piston position at every millisecond. The parameters are the nominal ones, folded
-/// into the equations unless `OPAQUE`.
-pub fn run<const OPAQUE: bool>(x_cmd: &mut Series, t_end: f64, h: f64) -> Vec<f64> {
-    let p = Params::nominal(OPAQUE);
-    let f = |xc: f64, s: &[f64; 7]| p.rhs(xc, s).0;
+/// the piston position at every millisecond. The parameters are the nominal ones.
+#[inline(always)]
+pub fn run(form: Form, x_cmd: &mut Series, t_end: f64, h: f64) -> Vec<f64> {
+    let p = Params::nominal(form != Form::Folded);
+    let inline = |xc: f64, s: &[f64; 7]| p.rhs(xc, s).0;
+    let called: &dyn Fn(f64, &[f64; 7]) -> [f64; 7] = std::hint::black_box(&inline);
+    let f = |xc: f64, s: &[f64; 7]| {
+        if form == Form::Called {
+            called(xc, s)
+        } else {
+            inline(xc, s)
+        }
+    };
     let mut s = p.initial();
     let steps = (t_end / h).round() as usize;
     let per_sample = (1e-3 / h).round() as usize;

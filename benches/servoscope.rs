@@ -13,6 +13,7 @@
 //!    compiling a model of over 10 000 blocks (its time and its peak heap).
 //! 6. diagnose on a reference case (when ../shared is present), 1 and 2 threads.
 
+use hand_written::Form;
 use servoscope_engine::diagram::{BlockDef, Diagram, Wire};
 use servoscope_engine::experiment::{run_compiled, Experiment, Model};
 use servoscope_engine::expr::Scope;
@@ -84,18 +85,19 @@ fn bench_rk4_against_hand_written() {
         let tr = run_compiled(&mut c, &table, &sim, &[], &mut |_| true).unwrap();
         (t.elapsed().as_secs_f64(), tr.channel("x").unwrap().to_vec())
     };
-    let hand_run = |opaque: bool| {
+    let hand_run = |form: Form| {
         let mut s = Series::new(table.time.clone(), table.column("x_cmd").unwrap().to_vec());
         let t = Instant::now();
-        let x = if opaque {
-            hand_written::run::<true>(&mut s, 8.0, h)
-        } else {
-            hand_written::run::<false>(&mut s, 8.0, h)
+        // (one call per form, so that each is compiled for its own form)
+        let x = match form {
+            Form::Folded => hand_written::run(Form::Folded, &mut s, 8.0, h),
+            Form::Opaque => hand_written::run(Form::Opaque, &mut s, 8.0, h),
+            Form::Called => hand_written::run(Form::Called, &mut s, 8.0, h),
         };
         (t.elapsed().as_secs_f64(), std::hint::black_box(x))
     };
     // Interleaved, so that all see the same machine; the best of seven each.
-    let mut best: [(f64, Vec<f64>); 5] = std::array::from_fn(|_| (f64::INFINITY, Vec::new()));
+    let mut best: [(f64, Vec<f64>); 6] = std::array::from_fn(|_| (f64::INFINITY, Vec::new()));
     for _ in 0..7 {
         let runs = [
             engine_run(None),
@@ -103,8 +105,9 @@ fn bench_rk4_against_hand_written() {
             engine_run(Some(Box::new(hand_written::EquationsKernel(
                 hand_written::Params::nominal(true),
             )))),
-            hand_run(false),
-            hand_run(true),
+            hand_run(Form::Folded),
+            hand_run(Form::Opaque),
+            hand_run(Form::Called),
         ];
         for (b, r) in best.iter_mut().zip(runs) {
             if r.0 < b.0 {
@@ -112,8 +115,9 @@ fn bench_rk4_against_hand_written() {
             }
         }
     }
-    let [(engine, x_engine), (kernel, x_kernel), (floor, x_floor), (hand, x_hand), (opaque, _)] =
-        best;
+    let [engine, kernel, floor, hand, opaque, called] = best;
+    let [(engine, x_engine), (kernel, x_kernel), (floor, x_floor)] = [engine, kernel, floor];
+    let [(hand, x_hand), (opaque, _), (called, x_called)] = [hand, opaque, called];
     let max_diff = |a: &[f64], b: &[f64]| {
         a.iter()
             .zip(b)
@@ -140,19 +144,30 @@ fn bench_rk4_against_hand_written() {
         8.0 / engine,
         max_diff(&x_engine, &x_hand)
     );
+    println!("   where the ratio goes, the same equations each time (ratio to hand-written):");
     println!(
-        "   (hand-written with its parameters known only at run time, as the engine's are: \
-         {:.1} ms, {:.2} of the folded one; kernel/that {:.2})",
+        "     parameters known only at run time, as the engine's are: {:.1} ms ({:.2})",
         opaque * 1e3,
-        opaque / hand,
-        kernel / opaque
+        opaque / hand
     );
     println!(
-        "   (the engine's floor: the hand-written equations as its kernel {:.1} ms, ratio to \
-         hand {:.2}; the generated kernel is {:.2} of that; max |x - x_engine| = {:.1e} m)",
+        "     behind a function call, as a model is to its solver: {:.1} ms ({:.2})",
+        called * 1e3,
+        called / hand
+    );
+    println!(
+        "     as the engine's kernel, in its driver and stepper: {:.1} ms ({:.2})",
         floor * 1e3,
-        floor / hand,
-        kernel / floor,
+        floor / hand
+    );
+    println!(
+        "     the model's blocks in place of the equations (generated kernel): {:.1} ms ({:.2})",
+        kernel * 1e3,
+        kernel / hand
+    );
+    println!(
+        "     (max |x - x_engine|: called {:.1e} m, as the kernel {:.1e} m)",
+        max_diff(&x_called, &x_engine),
         max_diff(&x_floor, &x_engine)
     );
 }
