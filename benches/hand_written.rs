@@ -151,7 +151,7 @@ pub fn run(form: Form, x_cmd: &mut Series, t_end: f64, h: f64) -> Vec<f64> {
 /// the generated kernel's): the fastest evaluation the engine could be given, so a run
 /// with it is the floor of the engine's own cost. It writes the signals the model
 /// records (x, xv, pa, pb, u), those the end stops read (piston force, x, v), and the
-/// end stops' event functions.
+/// end stops' event functions while the piston is free (the sweep never reaches a stop).
 pub struct EquationsKernel(pub Params);
 
 /// The command's place in the signal buffer (the plan's `controller` input).
@@ -165,8 +165,9 @@ impl Kernel for EquationsKernel {
     }
 
     fn eval(&self, _: &Blocks, _: f64, x: &[f64], _: &[f64], s: &mut [f64], dx: &mut [f64]) {
-        // The model's states in the order of this file: spool (F, xv, vs), cylinder
-        // (pa, pb), piston (x, v).
+        // The model's states in the order of this file: spool (F, xv, vs; the spool
+        // block keeps kfs F, in m, where this file keeps F, in V), cylinder (pa, pb),
+        // piston (x, v).
         let x: &[f64; 7] = x.try_into().expect("7 states");
         let (d, u) = self.0.rhs(s[X_CMD], x);
         dx.copy_from_slice(&d);

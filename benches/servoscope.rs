@@ -4,8 +4,9 @@
 //!
 //! 1. ddv_actuator, RK4 at 12 kHz over the 8 s large sweep: the engine, interpreted and
 //!    with its generated kernel (`benches/kernels/`), against a hand-written
-//!    implementation of the same equations (`hand_written.rs`, bench code only); and the
-//!    engine with those hand-written equations as its kernel, the floor of its own cost.
+//!    implementation of the same equations (`hand_written.rs`, bench code only). The
+//!    same equations also run behind a function call and as the engine's kernel, which
+//!    shows where the ratio goes.
 //! 2. The same model with the default stiff solver over the six reference experiments.
 //! 3. The Di Rito tandem actuator, Model 5 (all effects), RK4 at 12 kHz.
 //! 4. Hopsan's Position Servo: time to reach the accuracy of Hopsan's 1e-4 s run.
