@@ -390,16 +390,13 @@ impl Compiled {
         for i in 0..self.every_step.len() {
             let b = self.every_step[i];
             self.call_update(b, t, x, |blk, t, u, x, d| blk.update(t, u, x, d));
-            if still_valid {
-                let s = &self.ev.slots[b];
-                let unchanged_kind = s.states.is_empty() && s.crossings.is_empty();
+            let s = &self.ev.slots[b];
+            still_valid = still_valid && s.states.is_empty() && s.crossings.is_empty() && {
                 let (now, before) = self.ev.trial(b, t, x, false);
-                let same = now
-                    .iter()
+                now.iter()
                     .zip(before)
-                    .all(|(a, b)| a.to_bits() == b.to_bits());
-                still_valid = unchanged_kind && same;
-            }
+                    .all(|(a, b)| a.to_bits() == b.to_bits())
+            };
         }
         self.evaluated.valid = still_valid;
     }
