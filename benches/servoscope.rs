@@ -15,11 +15,12 @@
 //! 6. diagnose on a reference case (when ../shared is present), 1 and 2 threads.
 
 use hand_written::Form;
+use servoscope_analysis::experiment::{run_compiled, Experiment};
+use servoscope_analysis::synth::{reference_inputs, REFERENCE_EXPERIMENTS};
 use servoscope_engine::diagram::{BlockDef, Diagram, Wire};
-use servoscope_engine::experiment::{run_compiled, Experiment, Model};
 use servoscope_engine::expr::Scope;
 use servoscope_engine::kernel::Kernel;
-use servoscope_engine::synth::{reference_inputs, REFERENCE_EXPERIMENTS};
+use servoscope_engine::Model;
 use servoscope_engine::Series;
 use std::time::Instant;
 
@@ -423,7 +424,7 @@ fn bench_diagnose() {
             .unwrap();
         let t = Instant::now();
         let d = pool.install(|| {
-            servoscope_engine::analysis::diagnose(
+            servoscope_analysis::diagnose(
                 &model,
                 &reg,
                 &servoscope_blocks::effects::catalog(),

@@ -3,12 +3,13 @@
 //! for bit (fixed step and stiff, end-stop events and a transport delay included), and a
 //! kernel is refused by a model of another structure.
 
+use servoscope_analysis::experiment::run_compiled;
+use servoscope_analysis::io::Table;
+use servoscope_analysis::synth::reference_inputs;
 use servoscope_engine::codegen::kernel_source;
-use servoscope_engine::experiment::{run_compiled, Model};
 use servoscope_engine::expr::Scope;
-use servoscope_engine::io::Table;
-use servoscope_engine::synth::reference_inputs;
 use servoscope_engine::Compiled;
+use servoscope_engine::Model;
 
 mod common;
 use common::{ddv, root};

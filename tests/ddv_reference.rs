@@ -4,7 +4,7 @@
 mod common;
 
 use common::{ddv, nrmse, shared};
-use servoscope_engine::experiment::{run_experiment, Experiment};
+use servoscope_analysis::experiment::{run_experiment, Experiment};
 use servoscope_engine::expr::Scope;
 use servoscope_engine::{simulate, Inputs, RunSpec, Series};
 

@@ -3,9 +3,9 @@
 
 mod common;
 
-use servoscope_engine::analysis::compare;
+use servoscope_analysis::compare;
+use servoscope_analysis::synth::{reference_inputs, synthesize, REFERENCE_NOISE};
 use servoscope_engine::expr::Scope;
-use servoscope_engine::synth::{reference_inputs, synthesize, REFERENCE_NOISE};
 
 #[test]
 fn comparisons_are_bit_identical_across_runs_and_thread_counts() {

@@ -3,12 +3,12 @@
 
 mod common;
 
+use servoscope_analysis::synth::{reference_inputs, synthesize, REFERENCE_NOISE};
+use servoscope_analysis::{diagnose, DiagnoseOptions};
 use servoscope_blocks::effects::effect;
-use servoscope_engine::analysis::{diagnose, DiagnoseOptions};
 use servoscope_engine::diagram::set_parameters_si;
-use servoscope_engine::experiment::Model;
 use servoscope_engine::expr::Scope;
-use servoscope_engine::synth::{reference_inputs, synthesize, REFERENCE_NOISE};
+use servoscope_engine::Model;
 
 fn rank_with_truth(
     truth_effect: &str,

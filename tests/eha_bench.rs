@@ -5,8 +5,9 @@
 mod common;
 
 use common::{nrmse, root, shared};
-use servoscope_engine::experiment::{load_suite, run_experiment, Experiment, Model};
+use servoscope_analysis::experiment::{load_suite, run_experiment, Experiment};
 use servoscope_engine::expr::Scope;
+use servoscope_engine::Model;
 
 /// Calibration of the authors' structure on four 0 N and 4000 N runs (`servoscope fit
 /// models/eha_pump.ron` on L1_P1, L1_P4, L2_P1, L2_P4 of models/eha_bench_suite.ron;

@@ -3,12 +3,12 @@
 //! restart (short-time spectra first, then the time series) must find the frequency.
 //! This is p3's stick-slip chatter at the hydraulic resonance, reduced to its core.
 
-use servoscope_engine::analysis::fit::{fit_global, noise_map, Misfit, Objective};
-use servoscope_engine::analysis::{uncertain_params, FitOptions};
-use servoscope_engine::experiment::Model;
+use servoscope_analysis::fit::{fit_global, noise_map, Misfit, Objective};
+use servoscope_analysis::io::Table;
+use servoscope_analysis::synth::synthesize;
+use servoscope_analysis::{uncertain_params, FitOptions};
 use servoscope_engine::expr::Scope;
-use servoscope_engine::io::Table;
-use servoscope_engine::synth::synthesize;
+use servoscope_engine::Model;
 
 const TONE: &str = r#"Model(
     name: "tone",

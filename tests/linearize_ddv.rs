@@ -2,9 +2,9 @@
 //! response that reference/ddv_actuator.md derives: about -0.35 dB / -60 deg at 6 Hz and
 //! -1.7 dB / -104 deg at 10 Hz.
 
-use servoscope_engine::analysis::linearize::linearize;
-use servoscope_engine::experiment::Model;
+use servoscope_analysis::linearize::linearize;
 use servoscope_engine::expr::Scope;
+use servoscope_engine::Model;
 use std::path::Path;
 
 #[test]

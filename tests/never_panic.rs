@@ -7,10 +7,10 @@
 mod common;
 
 use proptest::prelude::*;
-use servoscope_engine::experiment::Model;
+use servoscope_analysis::io::csv::{read_table_from, write_table, ReadOptions};
 use servoscope_engine::expr::{self, Scope};
-use servoscope_engine::io::csv::{read_table_from, write_table, ReadOptions};
 use servoscope_engine::load::{parse_diagram, to_ron};
+use servoscope_engine::Model;
 use servoscope_engine::{simulate, Inputs, RunSpec};
 use std::time::{Duration, Instant};
 
@@ -191,7 +191,7 @@ proptest! {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("t.csv");
         write_table(&path, &["y"], &time, &[column]).unwrap();
-        let table = servoscope_engine::io::csv::read_table(&path, &ReadOptions::default()).unwrap();
+        let table = servoscope_analysis::io::csv::read_table(&path, &ReadOptions::default()).unwrap();
         prop_assert_eq!(&table.time, &time);
         let back = table.column("y").unwrap();
         prop_assert!(back.iter().zip(column).all(|(a, b)| a.to_bits() == b.to_bits()), "{:?} vs {:?}", back, column);

@@ -4,8 +4,8 @@
 mod common;
 
 use common::root;
-use servoscope_engine::experiment::Model;
 use servoscope_engine::expr::Scope;
+use servoscope_engine::Model;
 use servoscope_engine::{simulate, Inputs, RunSpec, Series, Trace};
 
 fn load(name: &str) -> Model {

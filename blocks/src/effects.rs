@@ -291,8 +291,8 @@ fn supply_drop(d: &mut Diagram, b: &str, n: &[String]) -> Result<(), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use servoscope_engine::experiment::Model;
     use servoscope_engine::expr::Scope;
+    use servoscope_engine::Model;
 
     fn ddv() -> Model {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/ddv_actuator.ron");

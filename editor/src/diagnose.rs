@@ -4,9 +4,10 @@
 
 use egui::Ui;
 use egui_plot::{Bar, BarChart, Plot};
-use servoscope_engine::analysis::{self, DiagnoseOptions};
+use servoscope_analysis::experiment::{data_key, Experiment};
+use servoscope_analysis::{self as analysis, DiagnoseOptions};
 use servoscope_engine::diagram::Diagram;
-use servoscope_engine::experiment::{data_key, Experiment, Model};
+use servoscope_engine::Model;
 use std::sync::mpsc::{channel, Receiver, TryRecvError};
 use std::sync::{Arc, Mutex};
 
@@ -227,8 +228,8 @@ pub fn ladder_plot(ui: &mut Ui, ladder: &[(String, f64)]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use servoscope_analysis::io::ColumnMap;
     use servoscope_engine::diagram::ParamValue;
-    use servoscope_engine::io::ColumnMap;
     use servoscope_engine::load::parse_diagram;
 
     #[test]

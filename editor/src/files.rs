@@ -3,7 +3,7 @@
 //! (atomically); this module only decides paths.
 
 use crate::document::Document;
-use servoscope_engine::io::atomic_write;
+use servoscope_analysis::io::atomic_write;
 use servoscope_engine::load::{parse_diagram, to_ron};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};

@@ -1,9 +1,9 @@
 //! Measured data: the CSV mapping dialog (file column -> model name, unit), loading the
 //! experiment through the engine, and the engine's comparison of a run with it.
 
-use servoscope_engine::analysis::metrics::{compare_trace, ExperimentFit};
-use servoscope_engine::experiment::Experiment;
-use servoscope_engine::io::{read_table, ColumnMap, ReadOptions};
+use servoscope_analysis::experiment::Experiment;
+use servoscope_analysis::io::{read_table, ColumnMap, ReadOptions};
+use servoscope_analysis::metrics::{compare_trace, ExperimentFit};
 use servoscope_engine::Trace;
 use std::path::{Path, PathBuf};
 

@@ -1,11 +1,11 @@
 //! Runs the engine in a background thread: progress and the result come back over a
 //! channel, and a flag cancels the run. The editor computes nothing itself.
 
+use servoscope_analysis::experiment::run_compiled;
+use servoscope_analysis::io::Table;
 use servoscope_engine::compile::compile;
 use servoscope_engine::diagram::Diagram;
-use servoscope_engine::experiment::run_compiled;
 use servoscope_engine::expr::Scope;
-use servoscope_engine::io::Table;
 use servoscope_engine::{simulate, Inputs, Registry, RunSpec, Trace};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};

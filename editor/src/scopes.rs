@@ -4,7 +4,7 @@
 use crate::measure::Measurement;
 use egui::{Color32, Ui};
 use egui_plot::{Legend, Line, LineStyle, Plot, PlotPoints};
-use servoscope_engine::analysis::metrics::ExperimentFit;
+use servoscope_analysis::metrics::ExperimentFit;
 use servoscope_engine::Trace;
 use std::collections::BTreeSet;
 

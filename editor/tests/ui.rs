@@ -3,11 +3,11 @@
 use egui::{Key, Modifiers};
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
+use servoscope_analysis::experiment::Experiment;
 use servoscope_editor::diagnose::{Diagnoser, Diagnosis, Effect};
 use servoscope_editor::edit::source_of;
 use servoscope_editor::App;
 use servoscope_engine::diagram::Diagram;
-use servoscope_engine::experiment::Experiment;
 use std::path::Path;
 use std::time::{Duration, Instant};
 

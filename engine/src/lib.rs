@@ -2,11 +2,12 @@
 //!
 //! Data flows one way: a [`diagram::Diagram`] (the model as written) is compiled into a
 //! flat [`compiled::Compiled`] model, which the solvers drive to produce a
-//! [`trace::Trace`]; the analysis functions compare traces with measurements.
-//! The engine knows no block: the `blocks` crate fills a [`registry::Registry`].
+//! [`trace::Trace`]. Comparing traces with measurements is the `servoscope-analysis`
+//! crate's job. The engine knows no block: the `blocks` crate fills a
+//! [`registry::Registry`].
 
 mod algebraic_loop;
-pub mod analysis;
+pub mod atomic_file;
 pub mod block;
 pub mod codegen;
 pub mod compile;
@@ -16,18 +17,15 @@ pub mod diagram;
 pub mod effect;
 pub mod error;
 mod evaluator;
-pub mod experiment;
 pub mod expr;
-pub mod io;
 pub mod kernel;
 pub mod load;
+pub mod model;
 pub mod params;
 pub mod registry;
-pub mod report;
 pub mod simulate;
 pub mod solver;
 pub mod suggest;
-pub mod synth;
 pub mod trace;
 pub mod units;
 
@@ -39,6 +37,7 @@ pub use compile::{compile, Source};
 pub use compiled::Compiled;
 pub use diagram::{BlockDef, Diagram, ParamValue, Parameter, Wire};
 pub use error::{Error, Result, SimError};
+pub use model::Model;
 pub use params::{ParamError, ParamResult, Params};
 pub use registry::{BlockKind, Registry};
 pub use simulate::{simulate, Inputs, RunSpec, Series};

@@ -71,7 +71,7 @@ pub fn to_ron(d: &Diagram) -> Result<String> {
 /// existing file untouched.
 pub fn save_diagram(d: &Diagram, path: &Path) -> Result<()> {
     let text = to_ron(d)?;
-    crate::io::atomic_write(path, text.as_bytes())
+    crate::atomic_file::atomic_write(path, text.as_bytes())
 }
 
 /// Accepts an optional `Model` struct name before the opening parenthesis, and the

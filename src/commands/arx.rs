@@ -1,10 +1,10 @@
 //! `servoscope arx FIT.csv [VALIDATE.csv] -i x_cmd -o x`: ARX or ARMAX identification.
 
 use crate::args::ArxArgs;
-use servoscope_engine::analysis::arx::{arx as fit_arx, els, fit_percent};
-use servoscope_engine::analysis::whiteness::whiteness;
-use servoscope_engine::experiment::Experiment;
-use servoscope_engine::io::ColumnMap;
+use servoscope_analysis::arx::{arx as fit_arx, els, fit_percent};
+use servoscope_analysis::experiment::Experiment;
+use servoscope_analysis::io::ColumnMap;
+use servoscope_analysis::whiteness::whiteness;
 use servoscope_engine::{Error, Result};
 
 pub fn arx(a: &ArxArgs) -> Result<()> {

@@ -3,7 +3,7 @@
 
 use super::common::{load_model, overrides, registry};
 use crate::args::BodeArgs;
-use servoscope_engine::analysis::linearize::{linearize, log_frequencies};
+use servoscope_analysis::linearize::{linearize, log_frequencies};
 use servoscope_engine::{simulate, Error, Inputs, Result, RunSpec};
 
 pub fn bode(a: &BodeArgs) -> Result<()> {
@@ -73,7 +73,7 @@ pub fn bode(a: &BodeArgs) -> Result<()> {
     poles.truncate(12);
     println!("poles (rad/s): {}", poles.join(", "));
     if let Some(out) = &a.out {
-        servoscope_engine::io::atomic_write(out, csv.as_bytes())?;
+        servoscope_analysis::io::atomic_write(out, csv.as_bytes())?;
     }
     Ok(())
 }

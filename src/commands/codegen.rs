@@ -24,7 +24,7 @@ pub fn codegen(path: &Path, out: &Path) -> Result<()> {
     };
     let origin = path.to_string_lossy().replace('\\', "/");
     let source = kernel_source(&compiled, name, &origin)?;
-    servoscope_engine::io::atomic_write(out, source.as_bytes())?;
+    servoscope_analysis::io::atomic_write(out, source.as_bytes())?;
     println!(
         "{}: kernel of '{name}' ({} blocks, {} states)",
         out.display(),

@@ -2,10 +2,11 @@
 //! progress bars.
 
 use crate::args::{DataArgs, SimArgs};
+use servoscope_analysis::experiment::{load_suite, Experiment};
+use servoscope_analysis::io::csv::ColumnMap;
 use servoscope_engine::diagram::Simulation;
-use servoscope_engine::experiment::{load_suite, Experiment, Model};
 use servoscope_engine::expr::Scope;
-use servoscope_engine::io::csv::ColumnMap;
+use servoscope_engine::Model;
 use servoscope_engine::{Error, Registry, Result};
 use std::io::IsTerminal;
 use std::path::Path;
@@ -128,7 +129,7 @@ pub fn require_data(exps: &[Experiment], command: &str) -> Result<()> {
 pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
     let text = serde_json::to_string_pretty(value)
         .map_err(|e| Error::Usage(format!("cannot write JSON: {e}")))?;
-    servoscope_engine::io::atomic_write(path, text.as_bytes())
+    servoscope_analysis::io::atomic_write(path, text.as_bytes())
 }
 
 /// Saves `model` with `values` (SI) written into its parameters, to `out` (never over

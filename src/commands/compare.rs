@@ -4,7 +4,7 @@ use super::common::{
     experiments, load_model, overrides, registry, require_data, settings, write_json,
 };
 use crate::args::CompareArgs;
-use servoscope_engine::analysis::{compare as compare_all, Comparison};
+use servoscope_analysis::{compare as compare_all, Comparison};
 use servoscope_engine::Result;
 
 pub fn compare(a: &CompareArgs) -> Result<()> {
@@ -62,10 +62,10 @@ pub fn print_comparison(cmp: &Comparison) {
 /// Residual whiteness and input cross-correlation per experiment and channel.
 fn print_residual_tests(
     cmp: &Comparison,
-    exps: &[servoscope_engine::experiment::Experiment],
+    exps: &[servoscope_analysis::experiment::Experiment],
     inports: &[String],
 ) {
-    use servoscope_engine::analysis::whiteness::{independence, whiteness};
+    use servoscope_analysis::whiteness::{independence, whiteness};
     println!("residual tests (99 %): whiteness (Ljung-Box, 25 lags); independence of the first driven input");
     for e in &cmp.experiments {
         let input = exps.iter().find(|x| x.name == e.name).and_then(|x| {

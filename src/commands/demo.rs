@@ -6,15 +6,15 @@
 use super::common::{registry, write_json};
 use super::compare::print_comparison;
 use super::diagnose::{diagnosis_json, print_diagnosis};
-use servoscope_blocks::effects::{catalog, effect};
-use servoscope_engine::analysis::{compare, diagnose, DiagnoseOptions};
-use servoscope_engine::diagram::set_parameters_si;
-use servoscope_engine::experiment::Model;
-use servoscope_engine::expr::Scope;
-use servoscope_engine::io::write_table;
-use servoscope_engine::synth::{
+use servoscope_analysis::io::write_table;
+use servoscope_analysis::synth::{
     reference_inputs, synthesize, REFERENCE_EXPERIMENTS, REFERENCE_NOISE,
 };
+use servoscope_analysis::{compare, diagnose, DiagnoseOptions};
+use servoscope_blocks::effects::{catalog, effect};
+use servoscope_engine::diagram::set_parameters_si;
+use servoscope_engine::expr::Scope;
+use servoscope_engine::Model;
 use servoscope_engine::{Error, Result};
 use std::path::Path;
 

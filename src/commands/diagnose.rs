@@ -3,13 +3,12 @@
 
 use super::common::{experiments, load_model, registry, require_data, settings, write_json};
 use crate::args::{ApplyArgs, DiagnoseArgs};
+use servoscope_analysis::diagnose::{fit_model, with_values};
+use servoscope_analysis::experiment::data_key;
+use servoscope_analysis::fit::noise_map;
+use servoscope_analysis::{diagnose as run_diagnose, DiagnoseOptions, Diagnosis, FitOptions};
 use servoscope_blocks::effects::{catalog, effect};
-use servoscope_engine::analysis::diagnose::{fit_model, with_values};
-use servoscope_engine::analysis::fit::noise_map;
-use servoscope_engine::analysis::{
-    diagnose as run_diagnose, DiagnoseOptions, Diagnosis, FitOptions,
-};
-use servoscope_engine::experiment::{data_key, Model};
+use servoscope_engine::Model;
 use servoscope_engine::{Error, Result};
 use std::sync::Mutex;
 
@@ -212,8 +211,7 @@ pub fn apply(a: &ApplyArgs) -> Result<()> {
     let reg = registry();
     let channels = model.diagram.outport_names();
     let noise = noise_map(&exps, &channels);
-    let before =
-        servoscope_engine::analysis::compare(&model, &reg, &Default::default(), &exps, &sim)?;
+    let before = servoscope_analysis::compare(&model, &reg, &Default::default(), &exps, &sim)?;
     let new_model = Model {
         diagram: d,
         source: model.source.clone(),

@@ -5,9 +5,9 @@ use super::common::{
 };
 use super::compare::print_comparison;
 use crate::args::FitArgs;
-use servoscope_engine::analysis::fit::{fit_global, noise_map, Misfit, Objective};
-use servoscope_engine::analysis::{uncertain_params, FitOptions};
-use servoscope_engine::experiment::data_key;
+use servoscope_analysis::experiment::data_key;
+use servoscope_analysis::fit::{fit_global, noise_map, Misfit, Objective};
+use servoscope_analysis::{uncertain_params, FitOptions};
 use servoscope_engine::{Error, Result};
 
 pub fn fit(a: &FitArgs) -> Result<()> {

@@ -1,16 +1,16 @@
 //! Reports and "where it fails" for the commands: fills the engine's report writer
 //! from comparisons and diagnoses.
 
-use servoscope_engine::analysis::diagnose::Diagnosis;
-use servoscope_engine::analysis::freq::frf;
-use servoscope_engine::analysis::regions::{
+use servoscope_analysis::diagnose::Diagnosis;
+use servoscope_analysis::experiment::Experiment;
+use servoscope_analysis::freq::frf;
+use servoscope_analysis::regions::{
     experiment_regions, failure_regions, rank, Region, RegionKind, RegionOptions,
 };
-use servoscope_engine::analysis::Comparison;
-use servoscope_engine::experiment::Experiment;
-use servoscope_engine::report::{
+use servoscope_analysis::report::{
     write_report, FrfCurve, FrfPlot, Ladder, Report, Section, TextTable,
 };
+use servoscope_analysis::Comparison;
 use servoscope_engine::Result;
 use std::path::Path;
 

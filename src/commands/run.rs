@@ -2,8 +2,8 @@
 
 use super::common::{experiments, load_model, overrides, progress_bar, registry, settings};
 use crate::args::RunArgs;
-use servoscope_engine::experiment::run_compiled;
-use servoscope_engine::io::csv::write_table;
+use servoscope_analysis::experiment::run_compiled;
+use servoscope_analysis::io::csv::write_table;
 use servoscope_engine::{simulate, Error, Inputs, Result, RunSpec, Trace};
 
 pub fn run(a: &RunArgs) -> Result<()> {

@@ -1,7 +1,7 @@
 //! Shared helpers of the end-to-end tests.
 #![allow(dead_code)]
 
-use servoscope_engine::experiment::Model;
+use servoscope_engine::Model;
 use std::path::{Path, PathBuf};
 
 pub fn root() -> PathBuf {

@@ -387,8 +387,8 @@ mod tests {
 
     #[test]
     fn rod_resting_on_its_stop_stays_there_until_the_force_pulls_it_away() {
-        use servoscope_engine::experiment::Model;
         use servoscope_engine::expr::Scope;
+        use servoscope_engine::Model;
         use servoscope_engine::{load::parse_diagram, simulate, Inputs, RunSpec, Series};
         // At rest on x_min = 0 while f = -sin(2 pi t) pushes into the stop (t < 0.5 s),
         // then pulled away: with m = 1 kg and s = t - 0.5, x = s/tau - sin(tau s)/tau^2.

@@ -6,7 +6,7 @@
 /// Factors the row-major `n x n` matrix `a` in place into `P A = L U` (unit lower `L`
 /// below the diagonal, `U` on and above it), recording the row swapped with row `k` in
 /// `piv[k]`. Fails with the column `k` whose pivot is zero or not finite (singular).
-pub(crate) fn lu_factor(a: &mut [f64], n: usize, piv: &mut [usize]) -> Result<(), usize> {
+pub fn lu_factor(a: &mut [f64], n: usize, piv: &mut [usize]) -> Result<(), usize> {
     for k in 0..n {
         let p = (k..n)
             .max_by(|&i, &j| a[i * n + k].abs().total_cmp(&a[j * n + k].abs()))
@@ -35,7 +35,7 @@ pub(crate) fn lu_factor(a: &mut [f64], n: usize, piv: &mut [usize]) -> Result<()
 }
 
 /// Solves `A x = b` in place (`b` becomes `x`) with the factors from [`lu_factor`].
-pub(crate) fn lu_solve(a: &[f64], n: usize, piv: &[usize], b: &mut [f64]) {
+pub fn lu_solve(a: &[f64], n: usize, piv: &[usize], b: &mut [f64]) {
     for (k, &p) in piv.iter().enumerate().take(n) {
         b.swap(k, p);
     }

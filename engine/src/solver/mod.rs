@@ -3,7 +3,7 @@
 //! so the simulation driver can stop at sample hits, data breakpoints and events.
 
 mod control;
-pub(crate) mod dense;
+pub mod dense;
 mod dopri5;
 mod explicit;
 mod rosenbrock;

@@ -3,16 +3,17 @@
 //! likelihood, not an average of relative errors). Reports values, 1-sigma
 //! uncertainties and correlations.
 
-use super::freq::short_time_magnitudes;
-use super::metrics::{compare_trace, noise_level, summarise, Comparison};
-pub use super::metrics::{noise_map, NoiseMap};
-use crate::diagram::Simulation;
-use crate::error::{Error, Result};
-use crate::experiment::{run_experiment, Experiment, Model};
-use crate::expr::Scope;
-use crate::registry::Registry;
+use crate::experiment::{run_experiment, Experiment};
+use crate::freq::short_time_magnitudes;
+use crate::metrics::{compare_trace, noise_level, summarise, Comparison};
+pub use crate::metrics::{noise_map, NoiseMap};
 use rayon::prelude::*;
 use serde::Serialize;
+use servoscope_engine::diagram::Simulation;
+use servoscope_engine::error::{Error, Result};
+use servoscope_engine::expr::Scope;
+use servoscope_engine::registry::Registry;
+use servoscope_engine::Model;
 
 /// A parameter to fit: its name and SI bounds.
 #[derive(Clone, Debug, Serialize)]
@@ -126,7 +127,8 @@ pub fn uncertain_params(model: &Model, names: Option<&[String]>) -> Result<Vec<F
                 continue;
             }
         }
-        let (_, bounds) = crate::compile::parameter_si(name, p, &scope).unwrap_or((0.0, p.bounds));
+        let (_, bounds) =
+            servoscope_engine::compile::parameter_si(name, p, &scope).unwrap_or((0.0, p.bounds));
         match bounds {
             Some((lo, hi)) if lo < hi => out.push(FitParam::new(name, lo, hi)),
             Some(_) => {
@@ -147,7 +149,7 @@ pub fn uncertain_params(model: &Model, names: Option<&[String]>) -> Result<Vec<F
             if !model.diagram.parameters.contains_key(w) {
                 return Err(Error::Usage(format!(
                     "no model parameter '{w}' to fit{}",
-                    crate::suggest::did_you_mean(
+                    servoscope_engine::suggest::did_you_mean(
                         w,
                         model.diagram.parameters.keys().map(|s| s.as_str())
                     )
@@ -388,11 +390,11 @@ pub fn fit(
             }
             let mut piv = vec![0; p];
             let mut step: Vec<f64> = g.iter().map(|v| -v).collect();
-            if crate::solver::dense::lu_factor(&mut a, p, &mut piv).is_err() {
+            if servoscope_engine::solver::dense::lu_factor(&mut a, p, &mut piv).is_err() {
                 lambda *= 10.0;
                 continue;
             }
-            crate::solver::dense::lu_solve(&a, p, &piv, &mut step);
+            servoscope_engine::solver::dense::lu_solve(&a, p, &piv, &mut step);
             let z_new: Vec<f64> = z
                 .iter()
                 .zip(&step)
@@ -602,13 +604,13 @@ fn finish(
             }
         }
         let mut piv = vec![0; p];
-        if crate::solver::dense::lu_factor(&mut a, p, &mut piv).is_ok() {
+        if servoscope_engine::solver::dense::lu_factor(&mut a, p, &mut piv).is_ok() {
             let s2 = cost / (n.saturating_sub(p).max(1)) as f64;
             let mut cov = vec![0.0; p * p];
             for j in 0..p {
                 let mut e = vec![0.0; p];
                 e[j] = 1.0;
-                crate::solver::dense::lu_solve(&a, p, &piv, &mut e);
+                servoscope_engine::solver::dense::lu_solve(&a, p, &piv, &mut e);
                 for i in 0..p {
                     cov[i * p + j] = e[i] * s2;
                 }

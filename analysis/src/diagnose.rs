@@ -3,19 +3,20 @@
 //! added parameters (BIC: ln N each), confirm the best by cross-validation across the
 //! experiment files, and explain the winners with the evidence from the comparison.
 
-use super::fit::{
+use crate::experiment::Experiment;
+use crate::fit::{
     fit_global, noise_map, uncertain_params, FitOptions, FitParam, FitResult, Misfit, Objective,
 };
-use super::metrics::Comparison;
-use crate::diagram::{Diagram, Simulation};
-use crate::effect::Effect;
-use crate::error::{Error, Result};
-use crate::experiment::{Experiment, Model};
-use crate::expr::Scope;
-use crate::registry::Registry;
+use crate::metrics::Comparison;
 use indexmap::IndexMap;
 use rayon::prelude::*;
 use serde::Serialize;
+use servoscope_engine::diagram::{Diagram, Simulation};
+use servoscope_engine::effect::Effect;
+use servoscope_engine::error::{Error, Result};
+use servoscope_engine::expr::Scope;
+use servoscope_engine::registry::Registry;
+use servoscope_engine::Model;
 
 /// Error figures of one model version.
 #[derive(Clone, Debug, Serialize)]
@@ -138,7 +139,7 @@ fn stage(res: &FitResult) -> Stage {
 /// Writes fitted values into a diagram's parameters.
 pub fn with_values(d: &Diagram, res: &FitResult) -> Diagram {
     let mut out = d.clone();
-    crate::diagram::set_parameters_si(&mut out, &res.scope());
+    servoscope_engine::diagram::set_parameters_si(&mut out, &res.scope());
     out
 }
 
@@ -151,7 +152,7 @@ pub fn fit_model(
     registry: &Registry,
     exps: &[Experiment],
     sim: &Simulation,
-    noise: &super::fit::NoiseMap,
+    noise: &crate::fit::NoiseMap,
     opts: &FitOptions,
     starts: &[Scope],
     only: Option<&[String]>,
@@ -482,7 +483,7 @@ fn cross_chi2(
     fa: &[usize],
     fb: &[usize],
     sim: &Simulation,
-    noise: &super::fit::NoiseMap,
+    noise: &crate::fit::NoiseMap,
     opts: &FitOptions,
 ) -> Result<f64> {
     let pick =

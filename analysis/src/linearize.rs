@@ -6,11 +6,11 @@
 //! each input's typical size. Discrete states are held at their current values, so a
 //! sampled controller enters with its held output only: linearise continuous models.
 
-use crate::analysis::freq::Frf;
-use crate::compiled::Compiled;
-use crate::error::{Error, Result};
+use crate::freq::Frf;
 use nalgebra::{Complex, DMatrix, DVector};
 use serde::Serialize;
+use servoscope_engine::compiled::Compiled;
+use servoscope_engine::error::{Error, Result};
 
 /// Relative step of the central differences (about the cube root of the rounding error).
 const REL_STEP: f64 = 1e-5;

@@ -5,12 +5,12 @@
 pub mod html;
 pub mod plot;
 
-use crate::analysis::freq::{compare_frf, Frf, FrfComparison};
-use crate::analysis::metrics::ExperimentFit;
-use crate::analysis::regions::{Region, RegionKind};
-use crate::error::{Error, Result};
+use crate::freq::{compare_frf, Frf, FrfComparison};
 use crate::io::atomic_write;
+use crate::metrics::ExperimentFit;
+use crate::regions::{Region, RegionKind};
 use serde::Serialize;
+use servoscope_engine::error::{Error, Result};
 use std::path::{Path, PathBuf};
 
 /// A plain table of text cells.
@@ -207,8 +207,8 @@ fn finite(v: f64) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::analysis::freq::frf;
-    use crate::analysis::regions::{failure_regions, tests::synthetic_fit, RegionOptions};
+    use crate::freq::frf;
+    use crate::regions::{failure_regions, tests::synthetic_fit, RegionOptions};
 
     #[test]
     fn a_report_of_a_synthetic_fit_has_its_files() {
@@ -216,8 +216,8 @@ mod tests {
         let regions = failure_regions(&fit, &inputs, &RegionOptions::default());
         assert!(!regions.is_empty());
         // a broadband test: first-order lag, measured with output noise
-        let u = crate::analysis::freq::tests::gauss(8192, 4);
-        let e = crate::analysis::freq::tests::gauss(8192, 5);
+        let u = crate::freq::tests::gauss(8192, 4);
+        let e = crate::freq::tests::gauss(8192, 5);
         let mut y = vec![0.0; u.len()];
         for k in 1..u.len() {
             y[k] = 0.9 * y[k - 1] + 0.1 * u[k - 1];

@@ -8,9 +8,9 @@
 //! C = 1 + c1 q^-1 + ... + c_nc q^-nc. The paper's y(k) = alpha1 y(k-1) + ... has
 //! alpha_i = -a_i.
 
-use crate::error::{Error, Result};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
+use servoscope_engine::error::{Error, Result};
 
 /// Which estimator produced a model.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -320,7 +320,7 @@ impl Arx {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::analysis::freq::tests::gauss;
+    use crate::freq::tests::gauss;
 
     const A: [f64; 2] = [-1.5, 0.7];
     const B: [f64; 2] = [1.0, 0.5];

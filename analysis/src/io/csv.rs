@@ -7,16 +7,16 @@
 //! Every problem is reported as one line naming the file, the row (1-based file line,
 //! header = 1) and the column.
 
-use crate::error::{Error, Result};
-use crate::suggest::did_you_mean;
-use crate::units::{known_units, parse_unit, Quantity, Unit, UNITS};
 use indexmap::IndexMap;
+use servoscope_engine::atomic_file::atomic_write_with;
+use servoscope_engine::error::{Error, Result};
+use servoscope_engine::suggest::did_you_mean;
+use servoscope_engine::units::{known_units, parse_unit, Quantity, Unit, UNITS};
 use std::fmt;
-use std::fs::{self, File};
-use std::io::{self, BufWriter, Read, Write};
-use std::path::{Path, PathBuf};
+use std::fs::File;
+use std::io::{self, Read, Write};
+use std::path::Path;
 use std::str::FromStr;
-use std::sync::atomic::{AtomicU32, Ordering};
 
 /// How many bytes at the start of a file are looked at to sniff the separator.
 const SNIFF_BYTES: usize = 64 * 1024;
@@ -324,11 +324,6 @@ pub fn write_table(path: &Path, names: &[&str], time: &[f64], columns: &[&[f64]]
         }
         Ok(())
     })
-}
-
-/// Writes any bytes atomically (JSON, RON, HTML, ...); same guarantee as [`write_table`].
-pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
-    atomic_write_with(path, |w| w.write_all(bytes))
 }
 
 /// A header cell split into name and unit text.
@@ -667,59 +662,11 @@ fn push_number(line: &mut String, v: f64) {
     };
 }
 
-/// Writes through `write` to a temp file next to `path`, then renames it over `path`.
-/// On failure the temp file is removed and `path` is left as it was.
-fn atomic_write_with(
-    path: &Path,
-    write: impl FnOnce(&mut BufWriter<File>) -> io::Result<()>,
-) -> Result<()> {
-    let fail = |e: io::Error| Error::Load(format!("{}: cannot write: {e}", path.display()));
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let name = path
-        .file_name()
-        .ok_or_else(|| Error::Usage(format!("{}: not a file path", path.display())))?;
-    let (tmp, file) = create_temp(dir, &name.to_string_lossy()).map_err(fail)?;
-    let result = (|| {
-        // Keep the permissions of a file that is replaced.
-        if let Ok(meta) = fs::metadata(path) {
-            if meta.is_file() {
-                file.set_permissions(meta.permissions())?;
-            }
-        }
-        let mut w = BufWriter::new(file);
-        write(&mut w)?;
-        let file = w.into_inner().map_err(io::IntoInnerError::into_error)?;
-        file.sync_all()?;
-        drop(file);
-        fs::rename(&tmp, path)
-    })();
-    result.map_err(|e| {
-        let _ = fs::remove_file(&tmp);
-        fail(e)
-    })
-}
-
-/// Creates a new, uniquely named hidden file in `dir`.
-fn create_temp(dir: &Path, name: &str) -> io::Result<(PathBuf, File)> {
-    static COUNTER: AtomicU32 = AtomicU32::new(0);
-    let mut attempts = 0;
-    loop {
-        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let tmp = dir.join(format!(".{name}.{}.{n}.tmp", std::process::id()));
-        match File::options().write(true).create_new(true).open(&tmp) {
-            Ok(file) => return Ok((tmp, file)),
-            Err(e) if e.kind() == io::ErrorKind::AlreadyExists && attempts < 100 => attempts += 1,
-            Err(e) => return Err(e),
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use servoscope_engine::atomic_file::atomic_write;
+    use std::fs;
 
     fn read(text: &str) -> Result<Table> {
         read_with(text, &ReadOptions::default())

@@ -2,15 +2,16 @@
 //! measured channel's range), max error, correlation, the channel's noise level estimated
 //! from the data, and the noise-weighted chi-square that fits are judged by.
 
-use crate::diagram::Simulation;
-use crate::error::Result;
-use crate::experiment::{run_experiment, Experiment, Model};
-use crate::expr::Scope;
-use crate::registry::Registry;
-use crate::trace::Trace;
-use crate::units::Quantity;
+use crate::experiment::{run_experiment, Experiment};
 use rayon::prelude::*;
 use serde::Serialize;
+use servoscope_engine::diagram::Simulation;
+use servoscope_engine::error::Result;
+use servoscope_engine::expr::Scope;
+use servoscope_engine::registry::Registry;
+use servoscope_engine::trace::Trace;
+use servoscope_engine::units::Quantity;
+use servoscope_engine::Model;
 use std::collections::HashMap;
 
 /// How one simulated channel matches its measurement.
@@ -318,7 +319,7 @@ mod tests {
 
     #[test]
     fn a_channel_takes_its_sensor_noise_from_its_smoothest_experiment() {
-        let noise = crate::analysis::freq::tests::gauss(4000, 3);
+        let noise = crate::freq::tests::gauss(4000, 3);
         let smooth: Vec<f64> = noise.iter().map(|g| 1e4 * g).collect();
         // chatter at 240 Hz sampled at 1 kHz: its own second differences dwarf the noise
         let rough: Vec<f64> = noise

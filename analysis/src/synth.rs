@@ -2,13 +2,14 @@
 //! canonical actuator (reference/ddv_actuator.md) and a generator that plays them into
 //! a truth model and adds seeded white noise. For demos and tests of the diagnosis.
 
-use crate::diagram::Simulation;
-use crate::error::Result;
-use crate::experiment::{run_compiled, Experiment, Model};
-use crate::expr::Scope;
+use crate::experiment::{run_compiled, Experiment};
 use crate::io::Table;
-use crate::registry::Registry;
 use indexmap::IndexMap;
+use servoscope_engine::diagram::Simulation;
+use servoscope_engine::error::Result;
+use servoscope_engine::expr::Scope;
+use servoscope_engine::registry::Registry;
+use servoscope_engine::Model;
 use std::f64::consts::PI;
 
 /// `(x_cmd, f_load)` at time t.

@@ -182,7 +182,7 @@ pub fn independence(u: &[f64], e: &[f64], max_lag: usize) -> Option<Independence
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::analysis::freq::tests::gauss;
+    use crate::freq::tests::gauss;
 
     #[test]
     fn chi2_quantile_is_close_to_tables() {

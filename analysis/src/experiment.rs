@@ -1,59 +1,17 @@
-//! Models loaded from files and experiments (measured CSV files) played into them.
+//! Experiments (measured CSV files and suites of them) played into models.
 
-use crate::compile::{compile, resolve_parameters, Source};
-use crate::compiled::Compiled;
-use crate::diagram::{Diagram, Simulation};
-use crate::error::{Error, Result};
-use crate::expr::Scope;
 use crate::io::csv::{read_table, ColumnMap, ReadOptions, Table};
-use crate::load::{load_diagram, parse_diagram};
-use crate::registry::Registry;
-use crate::simulate::{simulate, Inputs, RunSpec, Series};
-use crate::trace::Trace;
 use indexmap::IndexMap;
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
-
-/// A model and where it came from.
-#[derive(Clone, Debug)]
-pub struct Model {
-    pub diagram: Diagram,
-    pub source: Source,
-}
-
-impl Model {
-    pub fn load(path: &Path) -> Result<Model> {
-        let diagram = load_diagram(path)?;
-        Ok(Model {
-            diagram,
-            source: Source::file(path),
-        })
-    }
-    /// A model from text (embedded examples, tests); `dir` resolves subsystem files.
-    pub fn from_text(text: &str, name: &str) -> Result<Model> {
-        let diagram = parse_diagram(text, name)?;
-        Ok(Model {
-            diagram,
-            source: Source {
-                path: Some(PathBuf::from(name)),
-                text: text.into(),
-            },
-        })
-    }
-    pub fn from_diagram(diagram: Diagram) -> Model {
-        Model {
-            diagram,
-            source: Source::default(),
-        }
-    }
-    pub fn compile(&self, registry: &Registry, overrides: &Scope) -> Result<Compiled> {
-        compile(&self.diagram, registry, &self.source, overrides)
-    }
-    /// The model parameters in SI, with overrides applied.
-    pub fn parameters(&self, overrides: &Scope) -> Result<Scope> {
-        resolve_parameters(&self.diagram, overrides, &self.source)
-    }
-}
+use servoscope_engine::compiled::Compiled;
+use servoscope_engine::diagram::Simulation;
+use servoscope_engine::error::{Error, Result};
+use servoscope_engine::expr::Scope;
+use servoscope_engine::model::Model;
+use servoscope_engine::registry::Registry;
+use servoscope_engine::simulate::{simulate, Inputs, RunSpec, Series};
+use servoscope_engine::trace::Trace;
+use std::path::Path;
 
 /// One measured run: the data, and parameter values that belong to it (e.g. the load
 /// level of a bench run).

@@ -2,13 +2,13 @@
 //! regions shaded and the residual below, Bode comparisons, and the error ladder. Each
 //! function returns the SVG text.
 
-use crate::analysis::metrics::ExperimentFit;
-use crate::analysis::regions::{Region, RegionKind};
-use crate::error::{Error, Result};
+use crate::metrics::ExperimentFit;
+use crate::regions::{Region, RegionKind};
 use crate::report::{FrfPlot, Ladder};
-use crate::units::Quantity;
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use servoscope_engine::error::{Error, Result};
+use servoscope_engine::units::Quantity;
 
 /// Plot size in pixels.
 const W: u32 = 900;
@@ -235,7 +235,7 @@ pub fn fit_plot(fit: &ExperimentFit, c: usize, regions: &[&Region]) -> Result<St
 /// Bode comparison: gain (dB) and phase (deg) over log frequency, one line per curve;
 /// with `min_coherence` set, bins below it are left out of measured curves.
 pub fn bode_plot(plot: &FrfPlot) -> Result<String> {
-    let curves: Vec<(String, crate::analysis::freq::Frf)> = plot
+    let curves: Vec<(String, crate::freq::Frf)> = plot
         .curves
         .iter()
         .map(|c| {

@@ -10,12 +10,12 @@
 //! region counts only when the ratio exceeds `min_ratio` and its
 //! residual stands above the noise.
 
-use crate::analysis::freq::hann;
-use crate::analysis::metrics::{ChannelFit, ExperimentFit};
-use crate::units::Quantity;
+use crate::freq::hann;
+use crate::metrics::{ChannelFit, ExperimentFit};
 use rustfft::num_complex::Complex64;
 use rustfft::FftPlanner;
 use serde::Serialize;
+use servoscope_engine::units::Quantity;
 
 /// Thresholds of the region search.
 #[derive(Clone, Debug, Serialize)]
@@ -705,7 +705,7 @@ pub fn rank(mut regions: Vec<Region>, max: usize) -> Vec<Region> {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::analysis::freq::tests::gauss;
+    use crate::freq::tests::gauss;
     use std::f64::consts::PI;
 
     fn channel(name: &str, q: Quantity, sim: &[f64], meas: &[f64], noise: f64) -> ChannelFit {
