@@ -1,22 +1,36 @@
-//! Diagnosis: which catalogued physical effect is the model missing? Calibrate the
-//! baseline, fit every applicable (effect, block) candidate on top of it, penalise
-//! added parameters (BIC: ln N each), confirm the best by cross-validation across the
-//! experiment files, and explain the winners with the evidence from the comparison.
+//! Diagnosis: which catalogued physical effect is the model missing, if any?
+//!
+//! The phases: calibrate the baseline; stop at the noise floor ("nothing is missing");
+//! screen every applicable (effect, block) candidate on the calibrated model; refine the
+//! leaders jointly with the uncertain parameters from two starts (the calibration, and
+//! the nominal model with the effect screened over its range, since a calibration may
+//! have absorbed the effect); re-calibrate the baseline from each leader's values, so
+//! that a gain the optimiser merely found on the way is not credited to the effect;
+//! cross-validate across the experiment files; then judge each candidate by the tests of
+//! [`Verdict`] and name the best that passes them all.
+//!
+//! Gains are penalised likelihood ratios: the chi-square decrease, divided by the
+//! dispersion of the richer model when it misfits beyond the noise (quasi-likelihood:
+//! real data with unmodelled physics), minus ln N per added parameter (BIC).
 
 use crate::experiment::Experiment;
-use crate::fit::{
-    fit_global, noise_map, uncertain_params, FitOptions, FitParam, FitResult, Misfit, Objective,
-};
-use crate::metrics::Comparison;
+use crate::fit::{best_start, fit_global, fit_model, FitOptions, FitParam, FitResult, Objective};
+use crate::metrics::{channel_noise, noise_map, ChannelNoise, Comparison};
 use indexmap::IndexMap;
 use rayon::prelude::*;
 use serde::Serialize;
 use servoscope_engine::diagram::{Diagram, Simulation};
-use servoscope_engine::effect::Effect;
+use servoscope_engine::effect::{Effect, EffectParam, Size};
 use servoscope_engine::error::{Error, Result};
 use servoscope_engine::expr::Scope;
 use servoscope_engine::registry::Registry;
 use servoscope_engine::Model;
+
+mod judge;
+mod noise_floor;
+
+pub use judge::{Tests, Verdict};
+pub use noise_floor::NoiseFloor;
 
 /// Error figures of one model version.
 #[derive(Clone, Debug, Serialize)]
@@ -26,6 +40,8 @@ pub struct Stage {
     pub chi2: f64,
     /// Fitted parameters: value and 1-sigma.
     pub params: IndexMap<String, (f64, f64)>,
+    /// Parameter groups the data determine only in combination, in words.
+    pub valleys: Vec<String>,
     #[serde(skip)]
     pub comparison: Option<Comparison>,
 }
@@ -37,17 +53,45 @@ pub struct Candidate {
     pub block: String,
     pub error: f64,
     pub chi2: f64,
+    /// The effect's parameters: value and 1-sigma.
     pub params: IndexMap<String, (f64, f64)>,
-    /// chi2 decrease over the calibrated baseline minus ln N per added parameter.
+    /// Penalised likelihood gain over the best baseline (see the module doc).
     pub bic_gain: f64,
-    /// chi2 decrease on held-out experiments (2-fold), when computed.
+    /// The same gain on held-out experiments (2-fold), when computed.
     pub cv_gain: Option<f64>,
+    /// The tests of a verdict, as far as they were run.
+    pub tests: Tests,
     pub significant: bool,
     pub evidence: String,
     #[serde(skip)]
     pub diagram: Diagram,
     #[serde(skip)]
     pub comparison: Option<Comparison>,
+    /// Fitted values of every parameter (the shared ones too), for the warm re-calibration.
+    #[serde(skip)]
+    values: Scope,
+}
+
+/// The verdict's margins, in the units of the gains (penalised chi-square).
+#[derive(Clone, Debug, Serialize)]
+pub struct Confidence {
+    /// Over "none": the verdict's own gain.
+    pub over_none: f64,
+    /// Over the next candidate of another effect, when there is one.
+    pub runner_up: Option<String>,
+    pub over_runner_up: Option<f64>,
+}
+
+impl Confidence {
+    /// Words for a margin: Kass and Raftery's scale of BIC differences.
+    pub fn strength(margin: f64) -> &'static str {
+        match margin {
+            m if m > 10.0 => "decisive",
+            m if m > 6.0 => "strong",
+            m if m > 2.0 => "positive",
+            _ => "weak",
+        }
+    }
 }
 
 /// The outcome of a diagnosis.
@@ -55,9 +99,14 @@ pub struct Candidate {
 pub struct Diagnosis {
     pub baseline: Stage,
     pub calibrated: Stage,
+    pub floor: NoiseFloor,
+    pub noise: Vec<ChannelNoise>,
     pub candidates: Vec<Candidate>,
     /// The id of the best significant effect, or "none".
     pub verdict: String,
+    /// The verdict in words.
+    pub summary: String,
+    pub confidence: Option<Confidence>,
     pub n_residuals: usize,
     /// The calibrated model (what "none" leaves the user with).
     #[serde(skip)]
@@ -114,6 +163,7 @@ impl Default for DiagnoseOptions {
                 tolerance: 1e-4,
                 refresh: 1,
                 phase_free: true,
+                restart: true,
             },
             cross_validate: 2,
             refine: 2,
@@ -122,78 +172,14 @@ impl Default for DiagnoseOptions {
     }
 }
 
-fn stage(res: &FitResult) -> Stage {
-    Stage {
-        error: res.after.as_ref().map(|c| c.error).unwrap_or(f64::NAN),
-        chi2: res.chi2_after,
-        params: res
-            .params
-            .iter()
-            .enumerate()
-            .map(|(i, p)| (p.name.clone(), (res.values[i], res.std[i])))
-            .collect(),
-        comparison: res.after.clone(),
-    }
-}
+/// Points of the screen of an effect parameter over its range (on the nominal model).
+const RANGE_SCREEN: usize = 5;
 
 /// Writes fitted values into a diagram's parameters.
 pub fn with_values(d: &Diagram, res: &FitResult) -> Diagram {
     let mut out = d.clone();
     servoscope_engine::diagram::set_parameters_si(&mut out, &res.scope());
     out
-}
-
-/// Fits `model` (all parameters with bounds) starting from its own values; `starts`
-/// optionally gives alternative values for some parameters, the best of which seeds
-/// the local fit.
-#[allow(clippy::too_many_arguments)]
-pub fn fit_model(
-    model: &Model,
-    registry: &Registry,
-    exps: &[Experiment],
-    sim: &Simulation,
-    noise: &crate::fit::NoiseMap,
-    opts: &FitOptions,
-    starts: &[Scope],
-    only: Option<&[String]>,
-) -> Result<(FitResult, Vec<FitParam>)> {
-    let params = uncertain_params(model, only)?;
-    let scope = model.parameters(&Scope::new())?;
-    let obj = Objective {
-        model,
-        registry,
-        base: Scope::new(),
-        exps,
-        sim,
-        noise: noise.clone(),
-        misfit: Misfit::Time,
-    };
-    let mut start: Vec<f64> = params.iter().map(|p| scope[&p.name]).collect();
-    if !starts.is_empty() {
-        let sets: Vec<Vec<f64>> = starts
-            .iter()
-            .map(|s| {
-                params
-                    .iter()
-                    .zip(&start)
-                    .map(|(p, v)| s.get(&p.name).copied().unwrap_or(*v))
-                    .collect()
-            })
-            .collect();
-        let best = sets
-            .par_iter()
-            .map(|v| obj.chi2_at(&params, v))
-            .collect::<Vec<_>>()
-            .into_iter()
-            .enumerate()
-            .filter_map(|(i, c)| c.map(|c| (i, c)))
-            .min_by(|a, b| a.1.total_cmp(&b.1));
-        if let Some((i, _)) = best {
-            start = sets[i].clone();
-        }
-    }
-    let res = fit_global(&obj, &params, &start, opts, &|_, _| {})?;
-    Ok((res, params))
 }
 
 /// Runs the whole diagnosis. `progress` receives short status lines.
@@ -210,229 +196,369 @@ pub fn diagnose(
         return Err(Error::Usage("diagnose needs measurements".into()));
     }
     let channels = model.diagram.outport_names();
-    let noise = noise_map(exps, &channels);
-    let n_params_base = uncertain_params(model, None)?.len();
+    let noise: Vec<ChannelNoise> = channels
+        .iter()
+        .filter_map(|c| channel_noise(exps, c))
+        .collect();
+    let run = Run {
+        obj: Objective::new(model, registry, exps, sim, noise_map(exps, &channels)),
+        catalog: catalog
+            .iter()
+            .filter(|e| opts.only.is_empty() || opts.only.iter().any(|o| o == e.id))
+            .copied()
+            .collect(),
+        opts,
+        progress,
+        nominal: model.parameters(&Scope::new())?,
+        sample_period: sample_period(exps),
+    };
+
     progress("baseline");
-    let nominal = Objective {
-        model,
-        registry,
-        base: Scope::new(),
-        exps,
-        sim,
-        noise: noise.clone(),
-        misfit: Misfit::Time,
-    };
-    let base_cmp = nominal.comparison(&[], &[])?;
-    let baseline = Stage {
-        error: base_cmp.error,
-        chi2: base_cmp.chi2,
-        params: IndexMap::new(),
-        comparison: Some(base_cmp),
-    };
+    let baseline = run.baseline()?;
     progress("calibrating the uncertain parameters");
-    let (cal, _) = fit_model(
-        model,
-        registry,
-        exps,
-        sim,
-        &noise,
-        &opts.calibrate,
-        &[],
-        None,
-    )?;
-    let calibrated = stage(&cal);
-    let n = cal.n_residuals;
-    let cal_diagram = with_values(&model.diagram, &cal);
-    let cal_model = Model {
-        diagram: cal_diagram.clone(),
-        source: model.source.clone(),
+    let (mut calibrated, mut cal_diagram) = run.calibrate()?;
+    let n = calibrated.comparison.as_ref().map_or(0, |c| c.n).max(1);
+    let floor = NoiseFloor::new(calibrated.comparison.as_ref(), &noise, calibrated.chi2, n);
+    let mut out = Diagnosis {
+        baseline,
+        calibrated: calibrated.clone(),
+        floor: floor.clone(),
+        noise,
+        candidates: Vec::new(),
+        verdict: "none".into(),
+        summary: String::new(),
+        confidence: None,
+        n_residuals: n,
+        calibrated_diagram: cal_diagram.clone(),
     };
+    if floor.reached {
+        out.summary = floor.words();
+        return Ok(out);
+    }
 
-    let mut jobs: Vec<(Effect, String)> = Vec::new();
-    for e in catalog {
-        if !opts.only.is_empty() && !opts.only.iter().any(|o| o == e.id) {
-            continue;
-        }
-        for b in e.targets(&cal_diagram) {
-            jobs.push((*e, b));
+    let mut candidates = run.screen(&cal_diagram, calibrated.chi2, n);
+    rank(&mut candidates);
+    run.refine(&mut candidates, calibrated.chi2, &floor);
+    rank(&mut candidates);
+    if let Some(better) = run.recalibrate_warm(&candidates, &cal_diagram, calibrated.chi2)? {
+        progress("a warm re-calibration improves the baseline");
+        (calibrated, cal_diagram) = better;
+    }
+    for c in &mut candidates {
+        c.bic_gain = gain(calibrated.chi2, c, n);
+    }
+    rank(&mut candidates);
+    run.cross_validate(&mut candidates, &cal_diagram, n)?;
+
+    let verdict = Verdict::judge(
+        &mut candidates,
+        &calibrated,
+        &run.catalog,
+        run.sample_period,
+        &out.floor,
+        exps.len() >= 2,
+    );
+    out.calibrated = calibrated;
+    out.calibrated_diagram = cal_diagram;
+    out.verdict = verdict.effect.clone().unwrap_or_else(|| "none".into());
+    out.summary = verdict.summary;
+    out.confidence = verdict.confidence;
+    out.candidates = candidates;
+    Ok(out)
+}
+
+/// What every phase of one diagnosis shares.
+struct Run<'a> {
+    obj: Objective<'a>,
+    catalog: Vec<Effect>,
+    opts: &'a DiagnoseOptions,
+    progress: &'a (dyn Fn(&str) + Sync),
+    /// The model's own parameter values (SI).
+    nominal: Scope,
+    /// The measurements' sample period (s).
+    sample_period: f64,
+}
+
+impl Run<'_> {
+    fn model_of(&self, diagram: &Diagram) -> Model {
+        Model {
+            diagram: diagram.clone(),
+            source: self.obj.model.source.clone(),
         }
     }
-    progress(&format!("screening {} candidates", jobs.len()));
-    let penalty = (n as f64).ln();
-    let nominal_scope = model.parameters(&Scope::new())?;
-    let base_names: Vec<String> = cal.params.iter().map(|p| p.name.clone()).collect();
-    // Screening: the effect's own parameters on the calibrated model.
-    let screen_opts = FitOptions {
-        max_iterations: 4,
-        tolerance: 1e-3,
-        refresh: 1,
-        ..Default::default()
-    };
-    let mut candidates: Vec<Candidate> = jobs
-        .par_iter()
-        .filter_map(|(e, b)| {
-            let d = e.apply(&cal_diagram, b).ok()?;
-            let m = Model {
-                diagram: d,
-                source: model.source.clone(),
-            };
-            let names = e.param_names(b);
-            let starts = e.start_scopes(b);
-            let (res, _) = fit_model(
-                &m,
-                registry,
-                exps,
-                sim,
-                &noise,
-                &screen_opts,
-                &starts,
-                Some(&names),
-            )
-            .ok()?;
-            progress(&format!(
-                "  {} on {b}: chi2/N {:.3} ({} simulations)",
-                e.id,
-                res.chi2_after / n as f64,
-                res.simulations
-            ));
-            Some(candidate(e, b, &m, &res, &names, calibrated.chi2, penalty))
+
+    fn effect(&self, id: &str) -> Option<&Effect> {
+        self.catalog.iter().find(|e| e.id == id)
+    }
+
+    /// The nominal model on the data.
+    fn baseline(&self) -> Result<Stage> {
+        let cmp = self.obj.comparison(&[], &[])?;
+        Ok(Stage {
+            error: cmp.error,
+            chi2: cmp.chi2,
+            params: IndexMap::new(),
+            valleys: Vec::new(),
+            comparison: Some(cmp),
         })
-        .collect();
-    candidates.sort_by(|a, b| b.bic_gain.total_cmp(&a.bic_gain));
-
-    // Refinement: the leading candidates fitted jointly with the uncertain parameters,
-    // from the calibrated values or the nominal ones, whichever fits better.
-    let lead: Vec<usize> = (0..candidates.len())
-        .filter(|&i| candidates[i].bic_gain > 0.0)
-        .take(opts.refine)
-        .collect();
-    if !lead.is_empty() {
-        progress(&format!("refining {} leading candidates", lead.len()));
     }
-    let refined: Vec<(usize, Option<Candidate>)> = lead
-        .par_iter()
-        .map(|&i| {
-            let c = &candidates[i];
-            let e = catalog.iter().find(|e| e.id == c.effect).copied();
-            let out = e.and_then(|e| {
-                let m = Model {
-                    diagram: c.diagram.clone(),
-                    source: model.source.clone(),
-                };
-                let names = e.param_names(&c.block);
-                let mut from_nominal: Scope = base_names
-                    .iter()
-                    .map(|k| (k.clone(), nominal_scope[k]))
-                    .collect();
-                let nominal_base = from_nominal.clone();
-                from_nominal.extend(c.params.iter().map(|(k, v)| (k.clone(), v.0)));
-                // Starts: the screened values on the calibrated or the nominal parameters,
-                // and every catalogued start of the effect on the nominal parameters (the
-                // calibration may have bent them to mimic the effect).
-                let mut starts = vec![Scope::new(), from_nominal];
-                for st in e.start_scopes(&c.block) {
-                    let mut sc = nominal_base.clone();
-                    sc.extend(st);
-                    starts.push(sc);
-                }
+
+    /// The uncertain parameters fitted from the model's values.
+    fn calibrate(&self) -> Result<(Stage, Diagram)> {
+        let (cal, _) = fit_model(&self.obj, &self.opts.calibrate, &[], None)?;
+        Ok((stage(&cal), with_values(&self.obj.model.diagram, &cal)))
+    }
+
+    /// Every (effect, block) candidate: the effect's own parameters fitted on the
+    /// calibrated model.
+    fn screen(&self, cal: &Diagram, chi2_cal: f64, n: usize) -> Vec<Candidate> {
+        let jobs: Vec<(&Effect, String)> = self
+            .catalog
+            .iter()
+            .flat_map(|e| e.targets(cal).into_iter().map(move |b| (e, b)))
+            .collect();
+        (self.progress)(&format!("screening {} candidates", jobs.len()));
+        // Local fits from the catalogued starts: screening ranks, refinement decides.
+        let screen_opts = FitOptions {
+            max_iterations: 4,
+            tolerance: 1e-3,
+            refresh: 1,
+            restart: false,
+            ..Default::default()
+        };
+        jobs.par_iter()
+            .filter_map(|(e, b)| {
+                let m = self.model_of(&e.apply(cal, b).ok()?);
+                let names = e.param_names(b);
+                let obj = self.obj.on_model(&m);
                 let (res, _) =
-                    fit_model(&m, registry, exps, sim, &noise, &opts.fit, &starts, None).ok()?;
-                Some(candidate(
-                    &e,
-                    &c.block,
-                    &m,
-                    &res,
-                    &names,
-                    calibrated.chi2,
-                    penalty,
-                ))
-            });
-            (i, out)
-        })
-        .collect();
-    for (i, c) in refined {
-        if let Some(c) = c {
-            if c.chi2 < candidates[i].chi2 {
+                    fit_model(&obj, &screen_opts, &effect_starts(e, b), Some(&names)).ok()?;
+                (self.progress)(&format!(
+                    "  {} on {b}: chi2/N {:.3} ({} simulations)",
+                    e.id,
+                    res.chi2_after / n as f64,
+                    res.simulations
+                ));
+                Some(candidate(e, b, &m, &res, &names, chi2_cal, n))
+            })
+            .collect()
+    }
+
+    /// The leading candidates fitted jointly with the uncertain parameters, from the
+    /// calibration and from the nominal model; the better fit is kept. Once a refined
+    /// candidate explains the data to their noise, no other can explain them better, and
+    /// the rest keep their screened fits.
+    fn refine(&self, candidates: &mut [Candidate], chi2_cal: f64, floor: &NoiseFloor) {
+        let lead = leaders(candidates, self.opts.refine);
+        let n = floor.n_residuals;
+        for (k, &i) in lead.iter().enumerate() {
+            (self.progress)(&format!(
+                "refining {} on {} ({} of {})",
+                candidates[i].effect,
+                candidates[i].block,
+                k + 1,
+                lead.len()
+            ));
+            if let Some(c) = self
+                .refit(&candidates[i], chi2_cal, n)
+                .filter(|c| c.chi2 < candidates[i].chi2)
+            {
                 candidates[i] = c;
+            }
+            if floor.explains(candidates[i].chi2) {
+                break;
             }
         }
     }
-    candidates.sort_by(|a, b| b.bic_gain.total_cmp(&a.bic_gain));
 
-    // Cross-validate the leading candidates with a positive penalised gain.
-    let folds = fold_split(exps);
-    if folds.is_some() {
-        progress("cross-validating the leading candidates");
-    }
-    if let Some((fa, fb)) = &folds {
-        let base_test = cross_chi2(
-            &cal_model,
-            registry,
-            exps,
-            fa,
-            fb,
-            sim,
-            &noise,
-            &FitOptions {
-                max_iterations: 6,
-                tolerance: 1e-3,
-                refresh: 4,
-                ..Default::default()
-            },
-        )?;
-        let lead: Vec<usize> = (0..candidates.len())
-            .filter(|&i| candidates[i].bic_gain > 0.0)
-            .take(opts.cross_validate)
+    fn refit(&self, c: &Candidate, chi2_cal: f64, n: usize) -> Option<Candidate> {
+        let e = self.effect(&c.effect)?;
+        let m = self.model_of(&c.diagram);
+        let obj = self.obj.on_model(&m);
+        let params = crate::fit::uncertain_params(&m, None).ok()?;
+        let own: Vec<f64> = params.iter().map(|p| c.values[&p.name]).collect();
+        let from_nominal = self.nominal_starts(e, &c.block, &c.params);
+        let starts = [
+            own.clone(),
+            best_start(&obj, &params, &own, &from_nominal).unwrap_or(own),
+        ];
+        let fits: Vec<FitResult> = starts
+            .par_iter()
+            .filter_map(|s| fit_global(&obj, &params, s, &self.opts.fit, &|_, _| {}).ok())
             .collect();
+        let best = fits
+            .into_iter()
+            .min_by(|a, b| a.chi2_after.total_cmp(&b.chi2_after))?;
+        let names = e.param_names(&c.block);
+        Some(candidate(e, &c.block, &m, &best, &names, chi2_cal, n))
+    }
+
+    /// Starts on the nominal parameters: the screened effect values and
+    /// [`effect_starts`].
+    fn nominal_starts(
+        &self,
+        e: &Effect,
+        block: &str,
+        screened: &IndexMap<String, (f64, f64)>,
+    ) -> Vec<Scope> {
+        let nominal: Scope = self
+            .obj
+            .model
+            .diagram
+            .parameters
+            .keys()
+            .filter_map(|k| Some((k.clone(), *self.nominal.get(k)?)))
+            .collect();
+        let on_nominal = |effect_values: Scope| {
+            let mut s = nominal.clone();
+            s.extend(effect_values);
+            s
+        };
+        let mut starts = vec![on_nominal(
+            screened.iter().map(|(k, v)| (k.clone(), v.0)).collect(),
+        )];
+        starts.extend(effect_starts(e, block).into_iter().map(on_nominal));
+        starts
+    }
+
+    /// The baseline re-calibrated from each leader's values of the shared parameters.
+    /// Returns the better baseline when one beats the calibration.
+    fn recalibrate_warm(
+        &self,
+        candidates: &[Candidate],
+        cal: &Diagram,
+        chi2_cal: f64,
+    ) -> Result<Option<(Stage, Diagram)>> {
+        let lead = leaders(candidates, self.opts.refine);
+        if lead.is_empty() {
+            return Ok(None);
+        }
+        (self.progress)("re-calibrating the baseline from the leaders' values");
+        let cal_model = self.model_of(cal);
+        let obj = self.obj.on_model(&cal_model);
+        let params = crate::fit::uncertain_params(&cal_model, None)?;
+        let fits: Vec<FitResult> = lead
+            .par_iter()
+            .filter_map(|&i| {
+                let start: Vec<f64> = params
+                    .iter()
+                    .map(|p| candidates[i].values.get(&p.name).copied())
+                    .collect::<Option<_>>()?;
+                crate::fit::fit(&obj, &params, &start, &self.opts.fit, &|_, _| {}).ok()
+            })
+            .collect();
+        Ok(fits
+            .into_iter()
+            .filter(|f| f.chi2_after < chi2_cal)
+            .min_by(|a, b| a.chi2_after.total_cmp(&b.chi2_after))
+            .map(|f| (stage(&f), with_values(cal, &f))))
+    }
+
+    /// Held-out gains of the leading candidates (two folds of experiment files).
+    fn cross_validate(&self, candidates: &mut [Candidate], cal: &Diagram, n: usize) -> Result<()> {
+        let Some((fa, fb)) = fold_split(self.obj.exps) else {
+            return Ok(());
+        };
+        (self.progress)("cross-validating the leading candidates");
+        // Local fits from the full-data values of each model.
         let cv_opts = FitOptions {
             max_iterations: 6,
             tolerance: 1e-3,
             refresh: 4,
+            restart: false,
             ..Default::default()
         };
+        let base_test = self.cross_chi2(&self.model_of(cal), &fa, &fb, &cv_opts)?;
+        let lead = leaders(candidates, self.opts.cross_validate);
         let gains: Vec<(usize, Option<f64>)> = lead
             .par_iter()
             .map(|&i| {
-                let m = Model {
-                    diagram: candidates[i].diagram.clone(),
-                    source: model.source.clone(),
-                };
-                let k = catalog
-                    .iter()
-                    .find(|e| e.id == candidates[i].effect)
-                    .map(|e| e.params.len())
-                    .unwrap_or(1) as f64;
-                let test = cross_chi2(&m, registry, exps, fa, fb, sim, &noise, &cv_opts).ok();
-                (i, test.map(|t| base_test - t - k * penalty * 0.5))
+                let c = &candidates[i];
+                let k = self.effect(&c.effect).map_or(1, |e| e.params.len()) as f64;
+                let test = self
+                    .cross_chi2(&self.model_of(&c.diagram), &fa, &fb, &cv_opts)
+                    .ok();
+                let dispersion = dispersion(c.chi2, n);
+                let penalty = 0.5 * k * (n as f64).ln();
+                (i, test.map(|t| (base_test - t) / dispersion - penalty))
             })
             .collect();
         for (i, g) in gains {
             candidates[i].cv_gain = g;
         }
+        Ok(())
     }
-    for c in &mut candidates {
-        c.significant = c.bic_gain > 0.0 && c.cv_gain.map(|g| g > 0.0).unwrap_or(folds.is_none());
-        c.evidence = evidence(c, &calibrated);
+
+    /// Held-out chi-square: fit on one fold, test on the other, both ways.
+    fn cross_chi2(
+        &self,
+        model: &Model,
+        fa: &[usize],
+        fb: &[usize],
+        opts: &FitOptions,
+    ) -> Result<f64> {
+        let exps = self.obj.exps;
+        let pick =
+            |idx: &[usize]| -> Vec<Experiment> { idx.iter().map(|&i| exps[i].clone()).collect() };
+        let (ea, eb) = (pick(fa), pick(fb));
+        let obj = self.obj.on_model(model);
+        let mut total = 0.0;
+        for (train, test) in [(&ea, &eb), (&eb, &ea)] {
+            let (res, params) = fit_model(&obj.on_experiments(train), opts, &[], None)?;
+            total += obj
+                .on_experiments(test)
+                .chi2_at(&params, &res.values)
+                .ok_or_else(|| Error::Usage("held-out simulation failed".into()))?;
+        }
+        Ok(total)
     }
-    candidates.sort_by(|a, b| {
-        (b.significant, b.bic_gain)
-            .partial_cmp(&(a.significant, a.bic_gain))
-            .unwrap_or(std::cmp::Ordering::Equal)
-    });
-    let verdict = candidates
-        .first()
-        .filter(|c| c.significant)
-        .map(|c| c.effect.clone())
-        .unwrap_or_else(|| "none".into());
-    let _ = n_params_base;
-    Ok(Diagnosis {
-        baseline,
-        calibrated,
-        candidates,
-        verdict,
-        n_residuals: n,
-        calibrated_diagram: cal_diagram,
-    })
+}
+
+/// Values of an effect's parameters to start its fits from: the catalogued starts, and
+/// each parameter over its whole range (the others off).
+fn effect_starts(e: &Effect, block: &str) -> Vec<Scope> {
+    let names = e.param_names(block);
+    let mut starts = e.start_scopes(block);
+    for (j, p) in e.params.iter().enumerate() {
+        let fp = FitParam::new(&names[j], p.lo, p.hi);
+        for k in 0..RANGE_SCREEN {
+            let z = k as f64 / (RANGE_SCREEN - 1) as f64;
+            let mut values: Scope = names
+                .iter()
+                .zip(e.params)
+                .map(|(nm, q)| (nm.clone(), q.off))
+                .collect();
+            values.insert(names[j].clone(), fp.value(z));
+            starts.push(values);
+        }
+    }
+    starts
+}
+
+fn stage(res: &FitResult) -> Stage {
+    Stage {
+        error: res.after.as_ref().map(|c| c.error).unwrap_or(f64::NAN),
+        chi2: res.chi2_after,
+        params: res
+            .params
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (p.name.clone(), (res.values[i], res.std[i])))
+            .collect(),
+        valleys: res.valleys(),
+        comparison: res.after.clone(),
+    }
+}
+
+/// The chi-square scale of a model's misfit: 1 at the noise, more when it misfits.
+fn dispersion(chi2: f64, n: usize) -> f64 {
+    (chi2 / n as f64).max(1.0)
+}
+
+/// The penalised gain of `c` over a baseline of chi-square `chi2_ref`.
+fn gain(chi2_ref: f64, c: &Candidate, n: usize) -> f64 {
+    let k = c.params.len() as f64;
+    (chi2_ref - c.chi2) / dispersion(c.chi2, n) - k * (n as f64).ln()
 }
 
 fn candidate(
@@ -442,10 +568,12 @@ fn candidate(
     res: &FitResult,
     names: &[String],
     chi2_calibrated: f64,
-    penalty: f64,
+    n: usize,
 ) -> Candidate {
     let st = stage(res);
-    Candidate {
+    let mut values = m.parameters(&Scope::new()).unwrap_or_default();
+    values.extend(res.scope());
+    let mut c = Candidate {
         effect: e.id.to_string(),
         block: block.to_string(),
         error: st.error,
@@ -455,13 +583,30 @@ fn candidate(
             .into_iter()
             .filter(|(p, _)| names.contains(p))
             .collect(),
-        bic_gain: chi2_calibrated - res.chi2_after - e.params.len() as f64 * penalty,
+        bic_gain: 0.0,
         cv_gain: None,
+        tests: Tests::default(),
         significant: false,
         evidence: String::new(),
         diagram: with_values(&m.diagram, res),
         comparison: res.after.clone(),
-    }
+        values,
+    };
+    c.bic_gain = gain(chi2_calibrated, &c, n);
+    c
+}
+
+/// Best first, by penalised gain.
+fn rank(candidates: &mut [Candidate]) {
+    candidates.sort_by(|a, b| b.bic_gain.total_cmp(&a.bic_gain));
+}
+
+/// The first `k` candidates with a positive gain.
+fn leaders(candidates: &[Candidate], k: usize) -> Vec<usize> {
+    (0..candidates.len())
+        .filter(|&i| candidates[i].bic_gain > 0.0)
+        .take(k)
+        .collect()
 }
 
 /// Two folds of experiments, alternating in file order; None with fewer than two.
@@ -474,80 +619,40 @@ fn fold_split(exps: &[Experiment]) -> Option<(Vec<usize>, Vec<usize>)> {
     Some((a, b))
 }
 
-/// Held-out chi-square: fit on one fold, test on the other, both ways.
-#[allow(clippy::too_many_arguments)]
-fn cross_chi2(
-    model: &Model,
-    registry: &Registry,
-    exps: &[Experiment],
-    fa: &[usize],
-    fb: &[usize],
-    sim: &Simulation,
-    noise: &crate::fit::NoiseMap,
-    opts: &FitOptions,
-) -> Result<f64> {
-    let pick =
-        |idx: &[usize]| -> Vec<Experiment> { idx.iter().map(|&i| exps[i].clone()).collect() };
-    let (ea, eb) = (pick(fa), pick(fb));
-    let mut total = 0.0;
-    for (train, test) in [(&ea, &eb), (&eb, &ea)] {
-        let (res, params) = fit_model(model, registry, train, sim, noise, opts, &[], None)?;
-        let obj = Objective {
-            model,
-            registry,
-            base: Scope::new(),
-            exps: test,
-            sim,
-            noise: noise.clone(),
-            misfit: Misfit::Time,
-        };
-        total += obj
-            .chi2_at(&params, &res.values)
-            .ok_or_else(|| Error::Usage("held-out simulation failed".into()))?;
-    }
-    Ok(total)
+/// The shortest median sample period of the experiments (s).
+fn sample_period(exps: &[Experiment]) -> f64 {
+    exps.iter()
+        .filter_map(|e| {
+            let mut dt: Vec<f64> = e.table.time.windows(2).map(|w| w[1] - w[0]).collect();
+            if dt.is_empty() {
+                return None;
+            }
+            let mid = dt.len() / 2;
+            dt.select_nth_unstable_by(mid, f64::total_cmp);
+            Some(dt[mid])
+        })
+        .filter(|dt| *dt > 0.0)
+        .fold(f64::INFINITY, f64::min)
 }
 
-/// Which experiments and channels the candidate repairs, with its parameters.
-fn evidence(c: &Candidate, calibrated: &Stage) -> String {
-    let (Some(after), Some(before)) = (&c.comparison, &calibrated.comparison) else {
-        return String::new();
-    };
-    let mut fixes: Vec<(f64, String)> = Vec::new();
-    for (ea, eb) in after.experiments.iter().zip(&before.experiments) {
-        for (ca, cb) in ea.channels.iter().zip(&eb.channels) {
-            if cb.chi2 > 0.0 && ca.chi2 < 0.7 * cb.chi2 && cb.chi2 / cb.n.max(1) as f64 > 1.5 {
-                fixes.push((
-                    cb.chi2 - ca.chi2,
-                    format!(
-                        "{} {} ({:.3} % -> {:.3} %)",
-                        ea.name,
-                        ca.channel,
-                        100.0 * cb.nrmse,
-                        100.0 * ca.nrmse
-                    ),
-                ));
-            }
-        }
-    }
-    fixes.sort_by(|a, b| b.0.total_cmp(&a.0));
-    let repairs = if fixes.is_empty() {
-        "repairs no channel clearly".to_string()
+/// The distance of an effect parameter's value from its neutral value in standard errors
+/// (in log coordinates for a parameter fitted in logs), or None for a shape parameter.
+fn departure(p: &EffectParam, value: f64, sigma: f64) -> Option<f64> {
+    let neutral = p.neutral?;
+    let d = if p.log && value > 0.0 && neutral > 0.0 {
+        (value / neutral).ln().abs() / (sigma / value)
     } else {
-        format!(
-            "repairs {}",
-            fixes
-                .iter()
-                .take(4)
-                .map(|f| f.1.as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
-        )
+        (value - neutral).abs() / sigma
     };
-    let params: Vec<String> = c
-        .params
-        .iter()
-        .map(|(k, (v, s))| format!("{k} = {v:.4e} +- {s:.2e}"))
-        .collect();
-    format!("{repairs}; {}", params.join(", "))
+    Some(if d.is_nan() { 0.0 } else { d })
+}
+
+/// Whether a value is smaller (farther from neutral) than the physically meaningful size.
+fn below_meaningful(p: &EffectParam, value: f64, sample_period: f64) -> bool {
+    match (p.neutral, p.meaningful) {
+        (Some(neutral), size) if size != Size::Any => {
+            (value - neutral).abs() < size.threshold(sample_period)
+        }
+        _ => false,
+    }
 }

@@ -7,6 +7,7 @@ use crate::experiment::{run_experiment, Experiment};
 use crate::freq::short_time_magnitudes;
 use crate::metrics::{compare_trace, noise_level, summarise, Comparison};
 pub use crate::metrics::{noise_map, NoiseMap};
+use nalgebra::{DMatrix, SymmetricEigen};
 use rayon::prelude::*;
 use serde::Serialize;
 use servoscope_engine::diagram::Simulation;
@@ -81,7 +82,34 @@ pub struct FitResult {
     pub after: Option<Comparison>,
 }
 
+/// Correlation of two estimates above which the data determine only their combination.
+const VALLEY: f64 = 0.95;
+
 impl FitResult {
+    /// Pairs of parameters the data determine only in combination, in words: a strong
+    /// positive correlation of the estimates leaves their ratio determined, a negative
+    /// one their product.
+    pub fn valleys(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        for i in 0..self.params.len() {
+            for j in i + 1..self.params.len() {
+                let r = self.correlation[i][j];
+                if r.abs() > VALLEY {
+                    let (a, b) = (&self.params[i].name, &self.params[j].name);
+                    let combination = if r > 0.0 {
+                        format!("{a}/{b}")
+                    } else {
+                        format!("{a}*{b}")
+                    };
+                    out.push(format!(
+                        "{a} and {b} are determined here only as {combination} (correlation {r:.3})"
+                    ));
+                }
+            }
+        }
+        out
+    }
+
     /// The fitted values as overrides.
     pub fn scope(&self) -> Scope {
         self.params
@@ -104,6 +132,9 @@ pub struct FitOptions {
     /// When the fit ends far above the noise, also try a phase-free start: a fit of the
     /// short-time spectra ([`Misfit::Spectra`]), then of the time series from there.
     pub phase_free: bool,
+    /// When the local fit ends far above the noise, restart it from the best of a
+    /// one-at-a-time design over the bounds ([`fit_global`]).
+    pub restart: bool,
 }
 
 impl Default for FitOptions {
@@ -113,6 +144,7 @@ impl Default for FitOptions {
             tolerance: 1e-5,
             refresh: 1,
             phase_free: false,
+            restart: true,
         }
     }
 }
@@ -187,7 +219,42 @@ pub struct Objective<'a> {
     pub misfit: Misfit,
 }
 
-impl Objective<'_> {
+impl<'a> Objective<'a> {
+    /// The likelihood of `model` on `exps` (time-domain residuals over each channel's noise).
+    pub fn new(
+        model: &'a Model,
+        registry: &'a Registry,
+        exps: &'a [Experiment],
+        sim: &'a Simulation,
+        noise: NoiseMap,
+    ) -> Self {
+        Objective {
+            model,
+            registry,
+            base: Scope::new(),
+            exps,
+            sim,
+            noise,
+            misfit: Misfit::Time,
+        }
+    }
+
+    /// The same objective for another model (a candidate structure).
+    pub fn on_model<'b>(&'b self, model: &'b Model) -> Objective<'b> {
+        Objective {
+            model,
+            ..self.with_misfit(self.misfit)
+        }
+    }
+
+    /// The same objective on other experiments (a fold of a cross-validation).
+    pub fn on_experiments<'b>(&'b self, exps: &'b [Experiment]) -> Objective<'b> {
+        Objective {
+            exps,
+            ..self.with_misfit(self.misfit)
+        }
+    }
+
     /// The same objective with another misfit.
     pub fn with_misfit(&self, misfit: Misfit) -> Objective<'_> {
         Objective {
@@ -289,9 +356,59 @@ impl Objective<'_> {
     }
 }
 
+/// Fits the model's uncertain parameters (all with bounds, or only `only`) from its own
+/// values; `starts` optionally gives alternative values for some parameters, the best of
+/// which seeds the fit.
+pub fn fit_model(
+    obj: &Objective,
+    opts: &FitOptions,
+    starts: &[Scope],
+    only: Option<&[String]>,
+) -> Result<(FitResult, Vec<FitParam>)> {
+    let params = uncertain_params(obj.model, only)?;
+    let scope = obj.model.parameters(&obj.base)?;
+    let own: Vec<f64> = params.iter().map(|p| scope[&p.name]).collect();
+    let start = best_start(obj, &params, &own, starts).unwrap_or(own);
+    let res = fit_global(obj, &params, &start, opts, &|_, _| {})?;
+    Ok((res, params))
+}
+
+/// The best of `starts` (each overriding some of `own`), by chi-square; None when none
+/// simulates.
+pub fn best_start(
+    obj: &Objective,
+    params: &[FitParam],
+    own: &[f64],
+    starts: &[Scope],
+) -> Option<Vec<f64>> {
+    let sets: Vec<Vec<f64>> = starts
+        .iter()
+        .map(|s| {
+            params
+                .iter()
+                .zip(own)
+                .map(|(p, v)| s.get(&p.name).copied().unwrap_or(*v))
+                .collect()
+        })
+        .collect();
+    let scores = obj.residuals_many(params, &sets);
+    let (best, _) = scores
+        .iter()
+        .enumerate()
+        .filter_map(|(i, r)| r.as_ref().map(|r| (i, chi2(r))))
+        .min_by(|a, b| a.1.total_cmp(&b.1))?;
+    Some(sets[best].clone())
+}
+
 /// A restart of [`fit_global`] must bring chi-square below this fraction of the local
 /// fit's.
 const RESTART_GAIN: f64 = 0.9;
+
+/// Damping after a successful step: shrinks fast, and to nearly nothing, so that steps
+/// along a narrow valley (parameters determined only in combination, whose curvature is
+/// a millionth of the others') become Gauss-Newton steps instead of crawling.
+const LAMBDA_DOWN: f64 = 0.1;
+const LAMBDA_MIN: f64 = 1e-12;
 
 /// The largest finite-difference step (normalised coordinates) of [`fit`].
 const MAX_FD_STEP: f64 = 1e-2;
@@ -420,6 +537,13 @@ pub fn fit(
             sims += obj.exps.len();
             match obj.residuals_many(params, &[to_si(&z_new)]).pop().flatten() {
                 Some(r_new) if chi2(&r_new) < cost => {
+                    let (z_new, r_new) = if (cost - chi2(&r_new)) < EXTEND_BELOW * cost {
+                        let (z_new, r_new, extra) = extend(obj, params, &z, z_new, r_new);
+                        sims += extra * obj.exps.len();
+                        (z_new, r_new)
+                    } else {
+                        (z_new, r_new)
+                    };
                     let c_new = chi2(&r_new);
                     let rel = (cost - c_new) / cost.max(1e-300);
                     broyden(&mut jac, &z, &z_new, &r, &r_new);
@@ -427,8 +551,18 @@ pub fn fit(
                     z = z_new;
                     r = r_new;
                     cost = c_new;
-                    lambda = (lambda * 0.3).max(1e-7);
+                    lambda = (lambda * LAMBDA_DOWN).max(LAMBDA_MIN);
                     improved = true;
+                    if fresh && rel < VALLEY_CRAWL {
+                        if let Some((z_v, r_v, tried)) = valley_step(obj, params, &z, &jac, cost) {
+                            z = z_v;
+                            r = r_v;
+                            cost = chi2(&r);
+                            since_fd = usize::MAX;
+                            sims += tried * obj.exps.len();
+                            break;
+                        }
+                    }
                     if rel < opts.tolerance && !fresh {
                         // judge convergence with a fresh Jacobian
                         since_fd = usize::MAX;
@@ -468,6 +602,112 @@ pub fn fit(
         iterations,
         sims,
     )
+}
+
+/// An accepted step that gains less than this share of chi-square is extended ([`extend`]);
+/// a step that gains more is a good Gauss-Newton step already.
+const EXTEND_BELOW: f64 = 1e-2;
+
+/// Longest extension of an accepted step, as a multiple of it.
+const MAX_EXTENSION: u32 = 6;
+
+/// Extends an accepted step z -> z_new along its own direction, doubling it while chi-square
+/// keeps falling: in a narrow valley (parameters determined only in combination) the
+/// finite-difference Jacobian overstates the curvature along the floor, and Gauss-Newton
+/// steps shrink to a crawl although the floor keeps falling. Returns the point reached,
+/// its residuals and how many extensions were simulated.
+fn extend(
+    obj: &Objective,
+    params: &[FitParam],
+    z: &[f64],
+    z_new: Vec<f64>,
+    r_new: Vec<f64>,
+) -> (Vec<f64>, Vec<f64>, usize) {
+    let to_si =
+        |z: &[f64]| -> Vec<f64> { params.iter().zip(z).map(|(fp, zi)| fp.value(*zi)).collect() };
+    let step: Vec<f64> = z_new.iter().zip(z).map(|(a, b)| a - b).collect();
+    let (mut best_z, mut best_r) = (z_new, r_new);
+    let mut tried = 0;
+    for k in 1..=MAX_EXTENSION {
+        let factor = f64::from(1u32 << k);
+        let trial: Vec<f64> = z
+            .iter()
+            .zip(&step)
+            .map(|(zi, s)| (zi + factor * s).clamp(0.0, 1.0))
+            .collect();
+        if trial == best_z {
+            break;
+        }
+        tried += 1;
+        match obj.residuals_many(params, &[to_si(&trial)]).pop().flatten() {
+            Some(r) if chi2(&r) < chi2(&best_r) => (best_z, best_r) = (trial, r),
+            _ => break,
+        }
+    }
+    (best_z, best_r, tried)
+}
+
+/// A Gauss-Newton step that gains less than this share of chi-square is crawling: the
+/// fit then also searches along the sloppiest direction ([`valley_step`]).
+const VALLEY_CRAWL: f64 = 1e-3;
+
+/// Normalised trial step of [`valley_step`].
+const VALLEY_STEP: f64 = 0.05;
+
+/// A line search along the sloppiest direction of J^T J (the floor of a valley where the
+/// data determine parameters only in combination): chi-square at +-[`VALLEY_STEP`] and at
+/// the vertex of the parabola through them. Returns the best point when it lowers `cost`,
+/// with its residuals and the number of parameter sets simulated.
+fn valley_step(
+    obj: &Objective,
+    params: &[FitParam],
+    z: &[f64],
+    jac: &[Vec<f64>],
+    cost: f64,
+) -> Option<(Vec<f64>, Vec<f64>, usize)> {
+    let p = params.len();
+    if jac.len() != p || p < 2 {
+        return None;
+    }
+    let jtj = DMatrix::from_fn(p, p, |i, j| {
+        jac[i].iter().zip(&jac[j]).map(|(x, y)| x * y).sum::<f64>()
+    });
+    let eigen = SymmetricEigen::new(jtj);
+    let k = eigen.eigenvalues.imin();
+    let v = eigen.eigenvectors.column(k).into_owned();
+    let at = |t: f64| -> Vec<f64> { (0..p).map(|i| (z[i] + t * v[i]).clamp(0.0, 1.0)).collect() };
+    let to_si =
+        |z: &[f64]| -> Vec<f64> { params.iter().zip(z).map(|(fp, zi)| fp.value(*zi)).collect() };
+    let sides = [at(VALLEY_STEP), at(-VALLEY_STEP)];
+    let side_r = obj.residuals_many(params, &[to_si(&sides[0]), to_si(&sides[1])]);
+    let mut best: Option<(Vec<f64>, Vec<f64>)> = None;
+    let mut best_cost = cost;
+    let mut consider = |zz: Vec<f64>, r: Option<Vec<f64>>| {
+        if let Some(r) = r {
+            let c = chi2(&r);
+            if c < best_cost {
+                best_cost = c;
+                best = Some((zz, r));
+            }
+        }
+    };
+    let f: Vec<Option<f64>> = side_r.iter().map(|r| r.as_ref().map(|r| chi2(r))).collect();
+    let mut tried = 2;
+    if let (Some(fp), Some(fm)) = (f[0], f[1]) {
+        let curvature = fp + fm - 2.0 * cost;
+        if curvature > 0.0 {
+            let t = (0.5 * VALLEY_STEP * (fm - fp) / curvature)
+                .clamp(-4.0 * VALLEY_STEP, 4.0 * VALLEY_STEP);
+            let zz = at(t);
+            tried += 1;
+            let r = obj.residuals_many(params, &[to_si(&zz)]).pop().flatten();
+            consider(zz, r);
+        }
+    }
+    for (zz, r) in sides.into_iter().zip(side_r) {
+        consider(zz, r);
+    }
+    best.map(|(zz, r)| (zz, r, tried))
 }
 
 /// Levenberg-Marquardt with a global fallback: when the local fit ends far above the
@@ -534,7 +774,7 @@ fn fit_designs(
     progress: &(dyn Fn(usize, f64) + Sync),
 ) -> Result<FitResult> {
     let local = fit(obj, params, start, opts, progress)?;
-    if !far_above_noise(&local) || params.is_empty() {
+    if !opts.restart || !far_above_noise(&local) || params.is_empty() {
         return Ok(local);
     }
     let mut designs = Vec::new();
@@ -577,6 +817,79 @@ fn broyden(jac: &mut [Vec<f64>], z: &[f64], z_new: &[f64], r: &[f64], r_new: &[f
     }
 }
 
+/// Eigenvalues of J^T J below this share of the largest (and always the smallest) are
+/// sloppy directions: there the finite-difference Jacobian's noise, not the data, may set
+/// the curvature.
+const SLOPPY: f64 = 1e-2;
+
+/// Normalised step along a sloppy direction at which its curvature is measured.
+const PROFILE_STEP: f64 = 0.02;
+
+/// Covariance of the estimates in normalised coordinates, s^2 (J^T J)^-1, with the
+/// curvature along each sloppy direction (when the fit has two parameters or more) measured on chi-square itself (a profile of
+/// the likelihood along the valley floor) instead of taken from J^T J. Returns it with
+/// the number of parameter sets simulated for the profiles.
+fn covariance(
+    obj: &Objective,
+    params: &[FitParam],
+    z: &[f64],
+    jac: &[Vec<f64>],
+    cost: f64,
+    s2: f64,
+) -> (DMatrix<f64>, usize) {
+    let p = params.len();
+    let jtj = DMatrix::from_fn(p, p, |i, j| {
+        jac[i].iter().zip(&jac[j]).map(|(x, y)| x * y).sum::<f64>()
+    });
+    let eigen = SymmetricEigen::new(jtj);
+    let largest = eigen.eigenvalues.amax();
+    let to_si =
+        |z: &[f64]| -> Vec<f64> { params.iter().zip(z).map(|(fp, zi)| fp.value(*zi)).collect() };
+    let mut curvature = eigen.eigenvalues.clone();
+    let mut profiled = 0;
+    let sloppiest = eigen.eigenvalues.imin();
+    for k in 0..p {
+        if p < 2 || (k != sloppiest && curvature[k] > SLOPPY * largest) {
+            continue;
+        }
+        let v = eigen.eigenvectors.column(k);
+        let sides: Vec<Vec<f64>> = [PROFILE_STEP, -PROFILE_STEP]
+            .iter()
+            .map(|t| (0..p).map(|i| (z[i] + t * v[i]).clamp(0.0, 1.0)).collect())
+            .collect();
+        profiled += sides.len();
+        let rise: Vec<f64> = obj
+            .residuals_many(
+                params,
+                &sides.iter().map(|zz| to_si(zz)).collect::<Vec<_>>(),
+            )
+            .into_iter()
+            .zip(&sides)
+            .filter_map(|(r, zz)| {
+                let t2: f64 = zz.iter().zip(z).map(|(a, b)| (a - b) * (a - b)).sum();
+                Some((chi2(&r?) - cost) / t2).filter(|_| t2 > 0.0)
+            })
+            .collect();
+        // chi2 rises by lambda t^2 along a unit direction; flat or falling: undetermined
+        curvature[k] = rise.iter().sum::<f64>() / rise.len().max(1) as f64;
+    }
+    let inverse = curvature.map(|c| if c > 0.0 { s2 / c } else { f64::INFINITY });
+    let v = &eigen.eigenvectors;
+    let cov = DMatrix::from_fn(p, p, |i, j| {
+        (0..p)
+            .map(|k| {
+                let w = v[(i, k)] * v[(j, k)];
+                if w == 0.0 {
+                    0.0
+                } else {
+                    w * inverse[k]
+                }
+            })
+            .sum::<f64>()
+    });
+    (cov, profiled)
+}
+
 #[allow(clippy::too_many_arguments)]
 fn finish(
     obj: &Objective,
@@ -593,33 +906,19 @@ fn finish(
 ) -> Result<FitResult> {
     let p = params.len();
     let values = to_si(z);
-    // Covariance in normalised coordinates: s^2 (J^T J)^-1, s^2 = chi2 / (N - p).
+    let s2 = cost / (n.saturating_sub(p).max(1)) as f64;
     let mut std = vec![f64::NAN; p];
     let mut correlation = vec![vec![f64::NAN; p]; p];
+    let mut simulations = simulations;
     if jac.len() == p && p > 0 {
-        let mut a = vec![0.0; p * p];
+        let (cov, profiled) = covariance(obj, params, z, jac, cost, s2);
+        simulations += profiled * obj.exps.len();
         for i in 0..p {
+            // a parameter the data do not determine: its whole range
+            let sd = cov[(i, i)].max(0.0).sqrt().min(1.0);
+            std[i] = sd * params[i].slope(values[i]);
             for j in 0..p {
-                a[i * p + j] = jac[i].iter().zip(&jac[j]).map(|(x, y)| x * y).sum();
-            }
-        }
-        let mut piv = vec![0; p];
-        if servoscope_engine::solver::dense::lu_factor(&mut a, p, &mut piv).is_ok() {
-            let s2 = cost / (n.saturating_sub(p).max(1)) as f64;
-            let mut cov = vec![0.0; p * p];
-            for j in 0..p {
-                let mut e = vec![0.0; p];
-                e[j] = 1.0;
-                servoscope_engine::solver::dense::lu_solve(&a, p, &piv, &mut e);
-                for i in 0..p {
-                    cov[i * p + j] = e[i] * s2;
-                }
-            }
-            for i in 0..p {
-                std[i] = cov[i * p + i].max(0.0).sqrt() * params[i].slope(values[i]);
-                for j in 0..p {
-                    correlation[i][j] = cov[i * p + j] / (cov[i * p + i] * cov[j * p + j]).sqrt();
-                }
+                correlation[i][j] = cov[(i, j)] / (cov[(i, i)] * cov[(j, j)]).sqrt();
             }
         }
     }

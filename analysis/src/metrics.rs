@@ -78,19 +78,22 @@ fn mean(v: impl Iterator<Item = f64>) -> f64 {
     }
 }
 
-/// Robust noise level of a sampled signal: the median absolute second difference
-/// (white noise gives var(d2) = 6 sigma^2), floored by the data's resolution.
+/// Robust noise level of a sampled signal: the median absolute fourth difference (white
+/// noise gives var(d4) = 70 sigma^2), floored by the data's resolution. The fourth
+/// difference passes a 50 Hz oscillation sampled at 1 kHz at 1 % of its amplitude, so
+/// hydraulic ringing well below the sample rate barely raises the estimate (the second
+/// difference passed 10 % and read ringing pressures as 2.7 times their sensor's noise).
 pub fn noise_level(y: &[f64]) -> f64 {
-    if y.len() < 5 {
+    if y.len() < 7 {
         return 0.0;
     }
-    let mut d2: Vec<f64> = y
-        .windows(3)
-        .map(|w| (w[2] - 2.0 * w[1] + w[0]).abs())
+    let mut d4: Vec<f64> = y
+        .windows(5)
+        .map(|w| (w[4] - 4.0 * w[3] + 6.0 * w[2] - 4.0 * w[1] + w[0]).abs())
         .collect();
-    let mid = d2.len() / 2;
-    d2.select_nth_unstable_by(mid, f64::total_cmp);
-    let sigma = 1.4826 * d2[mid] / 6f64.sqrt();
+    let mid = d4.len() / 2;
+    d4.select_nth_unstable_by(mid, f64::total_cmp);
+    let sigma = 1.4826 * d4[mid] / 70f64.sqrt();
     // Quantised data (encoders, ADCs) has a resolution: the smallest non-zero step.
     let step = y
         .windows(2)
@@ -110,33 +113,73 @@ pub fn noise_level(y: &[f64]) -> f64 {
         .max(f64::MIN_POSITIVE)
 }
 
+/// Relative standard error of [`noise_level`] times sqrt(n), on `n` samples of white
+/// noise (the median of correlated absolute fourth differences; measured on Gaussian
+/// noise).
+pub const NOISE_LEVEL_SPREAD: f64 = 1.6;
+
 /// Noise level of every measured channel of every experiment, estimated once.
 pub type NoiseMap = HashMap<(String, String), f64>;
 
+/// One channel's sensor noise, estimated from every experiment that measures it.
+#[derive(Clone, Debug, Serialize)]
+pub struct ChannelNoise {
+    pub channel: String,
+    /// Standard deviation (SI).
+    pub sigma: f64,
+    /// Relative standard error of `sigma`.
+    pub relative_error: f64,
+    /// The experiments whose estimates were pooled.
+    pub pooled: Vec<String>,
+}
+
 /// The noise of a channel is its sensor's, shared by every experiment of a suite, and a
-/// signal's own roughness at the sample rate (stick-slip, ripple) can only raise an
-/// estimate: so each channel takes the lowest of its experiments' estimates. Experiments
-/// where the channel never changes, or too short to estimate, are left out.
+/// signal's own roughness at the sample rate (stick-slip, ripple, fast sweeps) can only
+/// raise an estimate. So each channel pools (weighted by length) the experiments whose
+/// estimates agree with the lowest within their spread; the rest are rougher than their
+/// sensor. Pooling rather than taking the lowest keeps the estimate unbiased: the lowest
+/// of six noisy estimates runs 3 % low and puts a correct model at chi2/N 1.06.
+/// Experiments where the channel never changes, or too short to estimate, are left out.
+pub fn channel_noise(exps: &[Experiment], channel: &str) -> Option<ChannelNoise> {
+    let estimates: Vec<(&str, f64, f64)> = exps
+        .iter()
+        .filter_map(|e| {
+            let col = e.table.column(channel)?;
+            let sigma = noise_level(col);
+            let moving = col.iter().any(|v| *v != col[0]);
+            let n = col.len().saturating_sub(4) as f64;
+            (moving && sigma > 0.0 && n > 0.0)
+                .then(|| (e.name.as_str(), sigma, NOISE_LEVEL_SPREAD / n.sqrt()))
+        })
+        .collect();
+    let (_, lowest, lowest_se) = *estimates.iter().min_by(|a, b| a.1.total_cmp(&b.1))?;
+    let agrees =
+        |&&(_, s, se): &&(&str, f64, f64)| s <= lowest * (1.0 + 3.0 * f64::hypot(se, lowest_se));
+    let pooled: Vec<&(&str, f64, f64)> = estimates.iter().filter(agrees).collect();
+    let weight = |se: f64| 1.0 / (se * se);
+    let total: f64 = pooled.iter().map(|e| weight(e.2)).sum();
+    Some(ChannelNoise {
+        channel: channel.to_string(),
+        sigma: pooled.iter().map(|e| weight(e.2) * e.1).sum::<f64>() / total,
+        relative_error: total.sqrt().recip(),
+        pooled: pooled.iter().map(|e| e.0.to_string()).collect(),
+    })
+}
+
+/// The noise of every channel of every experiment ([`channel_noise`]; a channel no
+/// experiment lets us estimate keeps each file's own estimate).
 pub fn noise_map(exps: &[Experiment], channels: &[String]) -> NoiseMap {
     let mut m = NoiseMap::new();
     for c in channels {
-        let columns: Vec<(&str, &[f64])> = exps
-            .iter()
-            .filter_map(|e| e.table.column(c).map(|col| (e.name.as_str(), col)))
-            .collect();
-        let sensor = columns
-            .iter()
-            .filter(|(_, col)| col.iter().any(|v| *v != col[0]))
-            .map(|(_, col)| noise_level(col))
-            .filter(|sigma| *sigma > 0.0)
-            .fold(f64::INFINITY, f64::min);
-        for (e, col) in columns {
-            let sigma = if sensor.is_finite() {
-                sensor
-            } else {
-                noise_level(col)
+        let sensor = channel_noise(exps, c);
+        for e in exps {
+            let Some(col) = e.table.column(c) else {
+                continue;
             };
-            m.insert((e.to_string(), c.clone()), sigma);
+            let sigma = sensor
+                .as_ref()
+                .map_or_else(|| noise_level(col), |s| s.sigma);
+            m.insert((e.name.clone(), c.clone()), sigma);
         }
     }
     m
@@ -321,7 +364,7 @@ mod tests {
     fn a_channel_takes_its_sensor_noise_from_its_smoothest_experiment() {
         let noise = crate::freq::tests::gauss(4000, 3);
         let smooth: Vec<f64> = noise.iter().map(|g| 1e4 * g).collect();
-        // chatter at 240 Hz sampled at 1 kHz: its own second differences dwarf the noise
+        // chatter at 240 Hz sampled at 1 kHz: its own fourth differences dwarf the noise
         let rough: Vec<f64> = noise
             .iter()
             .enumerate()

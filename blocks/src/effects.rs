@@ -1,192 +1,223 @@
-//! The effect catalog (reference/effects.md): physical effects a model may lack, each
+//! The effect catalog (docs/effects.md): physical effects a model may lack, each
 //! a rewrite that swaps a block for its richer variant (by parameters) or inserts a
 //! block. A new effect is one entry here.
 
 use servoscope_engine::diagram::{BlockDef, Diagram, ParamValue};
 use servoscope_engine::effect::{
-    add_block, bind, insert_after, redirect, set, wire, Effect, EffectParam,
+    add_block, bind, insert_after, redirect, set, wire, Effect, EffectParam, Size,
 };
 
+/// A parameter fitted within `bounds`, off (and neutral) at `off`.
 const fn param(
     name: &'static str,
-    lo: f64,
-    hi: f64,
+    bounds: (f64, f64),
     off: f64,
     log: bool,
     unit: &'static str,
 ) -> EffectParam {
-    EffectParam {
-        name,
-        lo,
-        hi,
-        off,
-        log,
-        unit,
-    }
+    EffectParam::new(name, bounds, off, log, unit)
 }
+
+/// Lags and delays shorter than this share of the sample period are timing differences.
+const SUB_SAMPLE: Size = Size::SamplePeriods(0.2);
+
+/// Spool and play geometry below a micrometre is within machining tolerance.
+const MICROMETRE: Size = Size::Absolute(1e-6);
 
 /// Every effect of the catalog.
 pub const CATALOG: &[Effect] = &[
-        Effect {
-            id: "laminar_orifice",
-            attaches_to: &["four_way_valve", "orifice"],
-            params: &[param("Re_t", 10.0, 5000.0, 10.0, true, "")],
-            starts: &[&[10.0], &[100.0], &[1000.0], &[4000.0]],
-            summary: "Reynolds-dependent discharge coefficient, Cd(Re) = Cd tanh(sqrt(Re/Re_t)) (Di Rito eqs. 4-10)",
-            symptom: "bandwidth that falls at small amplitude; small steps slower than large ones",
-            rewrite: |d, b, n| {
-                if d.blocks[b].kind == "orifice" {
-                    set(d, b, &[("law", ParamValue::Text("reynolds".into()))])?;
-                }
-                bind(d, b, &[("re_t", &n[0])])
-            },
+    Effect {
+        id: "laminar_orifice",
+        attaches_to: &["four_way_valve", "orifice"],
+        params: &[param("Re_t", (10.0, 5000.0), 10.0, true, "")],
+        starts: &[&[10.0], &[100.0], &[1000.0], &[4000.0]],
+        summary: "Reynolds-dependent discharge coefficient, Cd(Re) = Cd tanh(sqrt(Re/Re_t)) \
+                  (Di Rito eqs. 4-10)",
+        symptom: "bandwidth that falls at small amplitude; small steps slower than large ones",
+        rewrite: laminar_orifice,
+    },
+    Effect {
+        id: "stribeck_friction",
+        attaches_to: &["mass"],
+        params: &[
+            param("Fc", (0.0, 2000.0), 0.0, false, "N"),
+            param("Fs", (0.0, 3000.0), 0.0, false, "N"),
+            param("vs", (1e-4, 0.05), 0.005, true, "m/s").neutral(None),
+        ],
+        starts: &[
+            &[0.0, 0.0, 0.005],
+            &[50.0, 80.0, 0.005],
+            &[200.0, 300.0, 0.005],
+            &[600.0, 900.0, 0.01],
+        ],
+        summary: "Coulomb + Stribeck + viscous friction on the piston, a static map of velocity",
+        symptom: "flat spots and lag at velocity reversals; small-signal error; stick-slip",
+        rewrite: |d, b, n| {
+            set(d, b, &[("friction", ParamValue::Text("stribeck".into()))])?;
+            bind(d, b, &[("fc", &n[0]), ("fs", &n[1]), ("vs", &n[2])])
         },
-        Effect {
-            id: "stribeck_friction",
-            attaches_to: &["mass"],
-            params: &[param("Fc", 0.0, 2000.0, 0.0, false, "N"), param("Fs", 0.0, 3000.0, 0.0, false, "N"), param("vs", 1e-4, 0.05, 0.005, true, "m/s")],
-            starts: &[&[0.0, 0.0, 0.005], &[50.0, 80.0, 0.005], &[200.0, 300.0, 0.005], &[600.0, 900.0, 0.01]],
-            summary: "Coulomb + Stribeck + viscous friction on the piston, a static map of velocity",
-            symptom: "flat spots and lag at velocity reversals; small-signal error; stick-slip",
-            rewrite: |d, b, n| {
-                set(d, b, &[("friction", ParamValue::Text("stribeck".into()))])?;
-                bind(d, b, &[("fc", &n[0]), ("fs", &n[1]), ("vs", &n[2])])
-            },
+    },
+    Effect {
+        id: "lugre_friction",
+        attaches_to: &["mass"],
+        params: &[
+            param("sigma0", (1e4, 1e8), 1e6, true, "N/m").neutral(None),
+            // LuGre divides by the Stribeck curve, so its forces stay above 1 N.
+            param("Fc", (1.0, 2000.0), 1.0, false, "N"),
+            param("Fs", (1.0, 3000.0), 1.0, false, "N"),
+            param("vs", (1e-4, 0.05), 0.005, true, "m/s").neutral(None),
+        ],
+        starts: &[
+            &[1e6, 1.0, 1.0, 0.005],
+            &[1e6, 50.0, 80.0, 0.005],
+            &[1e6, 200.0, 300.0, 0.005],
+            &[1e7, 600.0, 900.0, 0.01],
+        ],
+        summary: "LuGre dynamic friction with bristle state (Hussain eqs. 3.3-3.5), \
+                  sigma1 = sqrt(sigma0 M)",
+        symptom: "as Stribeck, plus pre-sliding and hysteresis",
+        rewrite: |d, b, n| {
+            set(d, b, &[("friction", ParamValue::Text("lugre".into()))])?;
+            let pairs = [
+                ("sigma0", &n[0]),
+                ("fc", &n[1]),
+                ("fs", &n[2]),
+                ("vs", &n[3]),
+            ];
+            bind(d, b, &pairs.map(|(k, v)| (k, v.as_str())))
         },
-        Effect {
-            id: "lugre_friction",
-            attaches_to: &["mass"],
-            params: &[
-                param("sigma0", 1e4, 1e8, 1e6, true, "N/m"),
-                // LuGre divides by the Stribeck curve, so its forces stay above 1 N.
-                param("Fc", 1.0, 2000.0, 1.0, false, "N"),
-                param("Fs", 1.0, 3000.0, 1.0, false, "N"),
-                param("vs", 1e-4, 0.05, 0.005, true, "m/s"),
-            ],
-            starts: &[&[1e6, 1.0, 1.0, 0.005], &[1e6, 50.0, 80.0, 0.005], &[1e6, 200.0, 300.0, 0.005], &[1e7, 600.0, 900.0, 0.01]],
-            summary: "LuGre dynamic friction with bristle state (Hussain eqs. 3.3-3.5), sigma1 = sqrt(sigma0 M)",
-            symptom: "as Stribeck, plus pre-sliding and hysteresis",
-            rewrite: |d, b, n| {
-                set(d, b, &[("friction", ParamValue::Text("lugre".into()))])?;
-                bind(d, b, &[("sigma0", &n[0]), ("fc", &n[1]), ("fs", &n[2]), ("vs", &n[3])])
-            },
+    },
+    Effect {
+        id: "piston_leakage",
+        attaches_to: &["cylinder"],
+        params: &[param("C_l", (1e-14, 1e-10), 1e-14, true, "m^3/(s Pa)")],
+        starts: &[&[1e-14], &[1e-12], &[1e-11], &[5e-11]],
+        summary: "laminar cross-piston leakage Q_l = C_l (pa - pb)",
+        symptom: "position error under load; pressure difference that decays in a hold",
+        rewrite: |d, b, n| bind(d, b, &[("c_l", &n[0])]),
+    },
+    Effect {
+        id: "spool_overlap",
+        attaches_to: &["four_way_valve"],
+        params: &[param("x_ol", (0.0, 1e-4), 0.0, false, "m").at_least(MICROMETRE)],
+        starts: &[&[0.0], &[1e-5], &[3e-5], &[7e-5]],
+        summary: "overlapped spool: each edge opens only past x_ol",
+        symptom: "dead zone: tiny commands give no motion; steady error; limit cycles",
+        rewrite: |d, b, n| bind(d, b, &[("x_ol", &n[0])]),
+    },
+    Effect {
+        id: "spool_underlap",
+        attaches_to: &["four_way_valve"],
+        params: &[param("x_ul", (0.0, 5e-5), 0.0, false, "m").at_least(MICROMETRE)],
+        starts: &[&[0.0], &[5e-6], &[2e-5]],
+        summary: "underlapped spool: all four edges open by x_ul at null",
+        symptom: "null leakage: chambers near Ps/2 with flow at rest; low pressure gain",
+        rewrite: |d, b, n| bind(d, b, &[("x_ul", &n[0])]),
+    },
+    Effect {
+        id: "supply_drop",
+        attaches_to: &["pressure_source"],
+        params: &[param("A_s", (1e-7, 1e-4), 1e-4, true, "m^2")],
+        starts: &[&[1e-4], &[1e-5], &[2e-6]],
+        summary: "supply line resistance into a supply node of 1e-4 m^3: the P port sees a \
+                  pressure that dips with flow",
+        symptom: "rate lower than predicted at high flow; supply pressure dips",
+        rewrite: supply_drop,
+    },
+    Effect {
+        id: "air_entrainment",
+        attaches_to: &["cylinder", "volume"],
+        // Below 1e-5 of free air the bulk modulus moves by under 1 % even at 1 MPa.
+        params: &[param("eps", (0.0, 0.05), 0.0, false, "").at_least(Size::Absolute(1e-5))],
+        starts: &[&[0.0], &[0.005], &[0.02]],
+        summary: "entrained free air: bulk modulus falls at low pressure",
+        symptom: "softer, slower pressure build-up at low pressure; lower resonance",
+        rewrite: |d, b, n| bind(d, b, &[("eps", &n[0])]),
+    },
+    Effect {
+        id: "attachment_compliance",
+        attaches_to: &["mass"],
+        params: &[param("K_a", (1e5, 1e9), 1e9, true, "N/m")],
+        starts: &[&[1e9], &[1e7], &[1e6]],
+        summary: "rod (0.1 M) drives the load (0.9 M) through a spring K_a with 5 % damping",
+        symptom: "resonance peak in the frequency response; ringing after steps",
+        rewrite: |d, b, n| bind(d, b, &[("k_a", &n[0])]),
+    },
+    Effect {
+        id: "backlash",
+        attaches_to: &["mass"],
+        params: &[param("b", (0.0, 5e-4), 0.0, false, "m").at_least(MICROMETRE)],
+        starts: &[&[0.0], &[2e-5], &[1e-4]],
+        summary: "play of +-b in the attachment (K_a = 1e8 N/m outside the play)",
+        symptom: "dead band in the mechanical path; hinge play",
+        rewrite: |d, b, n| {
+            set(d, b, &[("k_a", ParamValue::Number(1e8))])?;
+            bind(d, b, &[("play", &n[0])])
         },
-        Effect {
-            id: "piston_leakage",
-            attaches_to: &["cylinder"],
-            params: &[param("C_l", 1e-14, 1e-10, 1e-14, true, "m^3/(s Pa)")],
-            starts: &[&[1e-14], &[1e-12], &[1e-11], &[5e-11]],
-            summary: "laminar cross-piston leakage Q_l = C_l (pa - pb)",
-            symptom: "position error under load; pressure difference that decays in a hold",
-            rewrite: |d, b, n| bind(d, b, &[("c_l", &n[0])]),
-        },
-        Effect {
-            id: "spool_overlap",
-            attaches_to: &["four_way_valve"],
-            params: &[param("x_ol", 0.0, 1e-4, 0.0, false, "m")],
-            starts: &[&[0.0], &[1e-5], &[3e-5], &[7e-5]],
-            summary: "overlapped spool: each edge opens only past x_ol",
-            symptom: "dead zone: tiny commands give no motion; steady error; limit cycles",
-            rewrite: |d, b, n| bind(d, b, &[("x_ol", &n[0])]),
-        },
-        Effect {
-            id: "spool_underlap",
-            attaches_to: &["four_way_valve"],
-            params: &[param("x_ul", 0.0, 5e-5, 0.0, false, "m")],
-            starts: &[&[0.0], &[5e-6], &[2e-5]],
-            summary: "underlapped spool: all four edges open by x_ul at null",
-            symptom: "null leakage: chambers near Ps/2 with flow at rest; low pressure gain",
-            rewrite: |d, b, n| bind(d, b, &[("x_ul", &n[0])]),
-        },
-        Effect {
-            id: "supply_drop",
-            attaches_to: &["pressure_source"],
-            params: &[param("A_s", 1e-7, 1e-4, 1e-4, true, "m^2")],
-            starts: &[&[1e-4], &[1e-5], &[2e-6]],
-            summary: "supply line resistance into a supply node of 1e-4 m^3: the P port sees a pressure that dips with flow",
-            symptom: "rate lower than predicted at high flow; supply pressure dips",
-            rewrite: supply_drop,
-        },
-        Effect {
-            id: "air_entrainment",
-            attaches_to: &["cylinder", "volume"],
-            params: &[param("eps", 0.0, 0.05, 0.0, false, "")],
-            starts: &[&[0.0], &[0.005], &[0.02]],
-            summary: "entrained free air: bulk modulus falls at low pressure",
-            symptom: "softer, slower pressure build-up at low pressure; lower resonance",
-            rewrite: |d, b, n| bind(d, b, &[("eps", &n[0])]),
-        },
-        Effect {
-            id: "attachment_compliance",
-            attaches_to: &["mass"],
-            params: &[param("K_a", 1e5, 1e9, 1e9, true, "N/m")],
-            starts: &[&[1e9], &[1e7], &[1e6]],
-            summary: "rod (0.1 M) drives the load (0.9 M) through a spring K_a with 5 % damping",
-            symptom: "resonance peak in the frequency response; ringing after steps",
-            rewrite: |d, b, n| bind(d, b, &[("k_a", &n[0])]),
-        },
-        Effect {
-            id: "backlash",
-            attaches_to: &["mass"],
-            params: &[param("b", 0.0, 5e-4, 0.0, false, "m")],
-            starts: &[&[0.0], &[2e-5], &[1e-4]],
-            summary: "play of +-b in the attachment (K_a = 1e8 N/m outside the play)",
-            symptom: "dead band in the mechanical path; hinge play",
-            rewrite: |d, b, n| {
-                set(d, b, &[("k_a", ParamValue::Number(1e8))])?;
-                bind(d, b, &[("play", &n[0])])
-            },
-        },
-        Effect {
-            id: "control_delay",
-            attaches_to: &["pid"],
-            params: &[param("T_d", 0.0, 0.01, 0.0, false, "s")],
-            starts: &[&[0.0], &[0.001], &[0.004]],
-            summary: "the valve command reaches the valve T_d later (pure delay)",
-            symptom: "extra phase lag growing with frequency; more overshoot",
-            rewrite: |d, b, n| {
-                let out = quantity_param(d, b, "out", "voltage");
-                let delay = BlockDef::new("transport_delay").with("quantity", out.as_str()).with("delay", n[0].as_str());
-                insert_after(d, &format!("{b}.u"), &format!("{b}_delay"), delay, "u", "y")
-            },
-        },
-        Effect {
-            id: "spool_rate_limit",
-            attaches_to: &["ddv_spool"],
-            params: &[param("v_max", 1e-3, 1.0, 1.0, true, "m/s")],
-            starts: &[&[1.0], &[0.05], &[0.01]],
-            summary: "spool velocity limited, |dxv/dt| <= v_max",
-            symptom: "valve slower at large amplitude only",
-            rewrite: |d, b, n| bind(d, b, &[("v_max", &n[0])]),
-        },
-        Effect {
-            id: "sensor_lag",
-            attaches_to: &["sensor"],
-            params: &[param("tau_s", 0.0, 0.02, 0.0, false, "s")],
-            starts: &[&[0.0], &[0.003], &[0.01]],
-            summary: "the measured position is the rod position through a first-order lag",
-            symptom: "measured position lags; extra phase in the loop",
-            rewrite: |d, b, n| bind(d, b, &[("tau", &n[0])]),
-        },
-        Effect {
-            id: "pump_leakage",
-            attaches_to: &["pump"],
-            params: &[param("K_L", 1e-14, 1e-10, 1e-14, true, "m^3/(s Pa)")],
-            starts: &[&[1e-14], &[1e-12], &[1e-11]],
-            summary: "pump delivered flow Q = D omega - K_L dp",
-            symptom: "flow loss growing with pressure; static error under load",
-            rewrite: |d, b, n| bind(d, b, &[("k_l", &n[0])]),
-        },
-        Effect {
-            id: "valve_switching_delay",
-            attaches_to: &["onoff_valve"],
-            params: &[param("T_sw", 0.0, 0.3, 0.0, false, "s")],
-            starts: &[&[0.0], &[0.02], &[0.1]],
-            summary: "an on/off valve opens T_sw after its command",
-            symptom: "load-dependent start-of-motion lag",
-            rewrite: |d, b, n| bind(d, b, &[("t_sw", &n[0])]),
-        },
+    },
+    Effect {
+        id: "control_delay",
+        attaches_to: &["pid"],
+        params: &[param("T_d", (0.0, 0.01), 0.0, false, "s").at_least(SUB_SAMPLE)],
+        starts: &[&[0.0], &[0.001], &[0.004]],
+        summary: "the valve command reaches the valve T_d later (pure delay)",
+        symptom: "extra phase lag growing with frequency; more overshoot",
+        rewrite: control_delay,
+    },
+    Effect {
+        id: "spool_rate_limit",
+        attaches_to: &["ddv_spool"],
+        params: &[param("v_max", (1e-3, 1.0), 1.0, true, "m/s")],
+        starts: &[&[1.0], &[0.05], &[0.01]],
+        summary: "spool velocity limited, |dxv/dt| <= v_max",
+        symptom: "valve slower at large amplitude only",
+        rewrite: |d, b, n| bind(d, b, &[("v_max", &n[0])]),
+    },
+    Effect {
+        id: "sensor_lag",
+        attaches_to: &["sensor"],
+        params: &[param("tau_s", (0.0, 0.02), 0.0, false, "s").at_least(SUB_SAMPLE)],
+        starts: &[&[0.0], &[0.003], &[0.01]],
+        summary: "the measured position is the rod position through a first-order lag",
+        symptom: "measured position lags; extra phase in the loop",
+        rewrite: |d, b, n| bind(d, b, &[("tau", &n[0])]),
+    },
+    Effect {
+        id: "pump_leakage",
+        attaches_to: &["pump"],
+        params: &[param("K_L", (1e-14, 1e-10), 1e-14, true, "m^3/(s Pa)")],
+        starts: &[&[1e-14], &[1e-12], &[1e-11]],
+        summary: "pump delivered flow Q = D omega - K_L dp",
+        symptom: "flow loss growing with pressure; static error under load",
+        rewrite: |d, b, n| bind(d, b, &[("k_l", &n[0])]),
+    },
+    Effect {
+        id: "valve_switching_delay",
+        attaches_to: &["onoff_valve"],
+        params: &[param("T_sw", (0.0, 0.3), 0.0, false, "s").at_least(SUB_SAMPLE)],
+        starts: &[&[0.0], &[0.02], &[0.1]],
+        summary: "an on/off valve opens T_sw after its command",
+        symptom: "load-dependent start-of-motion lag",
+        rewrite: |d, b, n| bind(d, b, &[("t_sw", &n[0])]),
+    },
 ];
+
+/// Laminar orifice: an orifice block switches to the Reynolds law; either binds Re_t.
+fn laminar_orifice(d: &mut Diagram, b: &str, n: &[String]) -> Result<(), String> {
+    if d.blocks[b].kind == "orifice" {
+        set(d, b, &[("law", ParamValue::Text("reynolds".into()))])?;
+    }
+    bind(d, b, &[("re_t", &n[0])])
+}
+
+/// Control delay: a transport delay after the controller's output.
+fn control_delay(d: &mut Diagram, b: &str, n: &[String]) -> Result<(), String> {
+    let out = quantity_param(d, b, "out", "voltage");
+    let delay = BlockDef::new("transport_delay")
+        .with("quantity", out.as_str())
+        .with("delay", n[0].as_str());
+    insert_after(d, &format!("{b}.u"), &format!("{b}_delay"), delay, "u", "y")
+}
 
 /// Every effect of the catalog, as a list.
 pub fn catalog() -> Vec<Effect> {

@@ -17,6 +17,69 @@ pub struct EffectParam {
     /// Fit in log coordinates (bounds spanning decades).
     pub log: bool,
     pub unit: &'static str,
+    /// The value at which the effect vanishes (zero lag, zero leakage, a rigid
+    /// attachment), or None for a shape parameter that matters only while another
+    /// parameter of the effect is on (a Stribeck velocity, a bristle stiffness).
+    pub neutral: Option<f64>,
+    /// The smallest distance from `neutral` that means something physical.
+    pub meaningful: Size,
+}
+
+/// The smallest physically meaningful size of an effect parameter.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub enum Size {
+    /// Any size the data resolve.
+    Any,
+    /// An absolute size in the parameter's unit (SI).
+    Absolute(f64),
+    /// A fraction of the measurements' sample period (lags and delays): a shorter one is
+    /// a timing difference between two recordings, not a physical lag.
+    SamplePeriods(f64),
+}
+
+impl Size {
+    /// The threshold in SI for measurements sampled every `dt` seconds.
+    pub fn threshold(self, dt: f64) -> f64 {
+        match self {
+            Size::Any => 0.0,
+            Size::Absolute(v) => v,
+            Size::SamplePeriods(k) => k * dt,
+        }
+    }
+}
+
+impl EffectParam {
+    /// A parameter fitted in `lo ..= hi`, starting from `off`, with the effect neutral
+    /// at `off` and meaningful at any size (refine with [`Self::neutral`] and
+    /// [`Self::at_least`]).
+    pub const fn new(
+        name: &'static str,
+        (lo, hi): (f64, f64),
+        off: f64,
+        log: bool,
+        unit: &'static str,
+    ) -> Self {
+        EffectParam {
+            name,
+            lo,
+            hi,
+            off,
+            log,
+            unit,
+            neutral: Some(off),
+            meaningful: Size::Any,
+        }
+    }
+    /// The same parameter neutral at `value` (None: a shape parameter).
+    pub const fn neutral(mut self, value: Option<f64>) -> Self {
+        self.neutral = value;
+        self
+    }
+    /// The same parameter, meaningful only from `size` on.
+    pub const fn at_least(mut self, size: Size) -> Self {
+        self.meaningful = size;
+        self
+    }
 }
 
 /// A diagram rewrite: adds the effect to block `block`, whose parameters are named in

@@ -3,9 +3,9 @@
 
 use super::common::{experiments, load_model, registry, require_data, settings, write_json};
 use crate::args::{ApplyArgs, DiagnoseArgs};
-use servoscope_analysis::diagnose::{fit_model, with_values};
+use servoscope_analysis::diagnose::with_values;
 use servoscope_analysis::experiment::data_key;
-use servoscope_analysis::fit::noise_map;
+use servoscope_analysis::fit::{fit_model, noise_map, Objective};
 use servoscope_analysis::{diagnose as run_diagnose, DiagnoseOptions, Diagnosis, FitOptions};
 use servoscope_blocks::effects::{catalog, effect};
 use servoscope_engine::Model;
@@ -111,13 +111,22 @@ pub fn diagnosis_json(d: &Diagnosis) -> serde_json::Value {
     };
     serde_json::json!({
         "baseline": {"error": d.baseline.error, "chi2": d.baseline.chi2},
-        "calibrated": {"error": d.calibrated.error, "chi2": d.calibrated.chi2, "params": params(&d.calibrated.params), "uncertainty": sigma(&d.calibrated.params)},
+        "calibrated": {
+            "error": d.calibrated.error, "chi2": d.calibrated.chi2,
+            "params": params(&d.calibrated.params), "uncertainty": sigma(&d.calibrated.params),
+            "valleys": d.calibrated.valleys,
+        },
+        "noise_floor": d.floor,
+        "noise": d.noise,
         "candidates": d.candidates.iter().map(|c| serde_json::json!({
             "effect": c.effect, "block": c.block, "error": c.error, "chi2": c.chi2,
             "params": params(&c.params), "uncertainty": sigma(&c.params),
-            "bic_gain": c.bic_gain, "cv_gain": c.cv_gain, "significant": c.significant, "evidence": c.evidence,
+            "bic_gain": c.bic_gain, "cv_gain": c.cv_gain, "tests": c.tests,
+            "significant": c.significant, "evidence": c.evidence,
         })).collect::<Vec<_>>(),
         "verdict": d.verdict,
+        "summary": d.summary,
+        "confidence": d.confidence,
         "n_residuals": d.n_residuals,
     })
 }
@@ -130,17 +139,23 @@ pub fn print_diagnosis(d: &Diagnosis) {
         d.baseline.chi2 / n
     );
     println!(
-        "calibrated   error {:.4} %  chi2/N {:.3}",
+        "calibrated   error {:.4} %  chi2/N {:.3}  (noise floor up to {:.3})",
         100.0 * d.calibrated.error,
-        d.calibrated.chi2 / n
+        d.calibrated.chi2 / n,
+        d.floor.limit
     );
     for (k, (v, s)) in &d.calibrated.params {
         println!("    {k:<10} {v:.5e} +- {s:.2e}");
     }
-    println!(
-        "{:<4} {:<22} {:<12} {:>9} {:>9} {:>12} {:>12} significant",
-        "rank", "effect", "block", "error %", "chi2/N", "BIC gain", "CV gain"
-    );
+    for v in &d.calibrated.valleys {
+        println!("    {v}");
+    }
+    if !d.candidates.is_empty() {
+        println!(
+            "{:<4} {:<22} {:<12} {:>9} {:>9} {:>12} {:>12} significant",
+            "rank", "effect", "block", "error %", "chi2/N", "BIC gain", "CV gain"
+        );
+    }
     for (i, c) in d.candidates.iter().enumerate() {
         let cv = c
             .cv_gain
@@ -161,15 +176,14 @@ pub fn print_diagnosis(d: &Diagnosis) {
     match d.best() {
         Some(c) => {
             println!("verdict: {} on {}", c.effect, c.block);
+            println!("  {}", d.summary);
             println!("  {}", c.evidence);
             println!(
                 "  next: servoscope apply MODEL --effect {} --block {} --data ... -o MODEL_{}.ron",
                 c.effect, c.block, c.effect
             );
         }
-        None => {
-            println!("verdict: none (no candidate is significant: calibration explains the data)")
-        }
+        None => println!("verdict: none: {}", d.summary),
     }
 }
 
@@ -217,19 +231,12 @@ pub fn apply(a: &ApplyArgs) -> Result<()> {
         source: model.source.clone(),
     };
     let starts = e.start_scopes(&block);
-    let (res, params) = fit_model(
-        &new_model,
-        &reg,
-        &exps,
-        &sim,
-        &noise,
-        &FitOptions {
-            phase_free: true,
-            ..Default::default()
-        },
-        &starts,
-        None,
-    )?;
+    let obj = Objective::new(&new_model, &reg, &exps, &sim, noise);
+    let fit_opts = FitOptions {
+        phase_free: true,
+        ..Default::default()
+    };
+    let (res, params) = fit_model(&obj, &fit_opts, &starts, None)?;
     for (i, p) in params.iter().enumerate() {
         println!(
             "    {:<16} {:.5e} +- {:.2e}",

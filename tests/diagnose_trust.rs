@@ -1,0 +1,385 @@
+//! A diagnosis to trust both ways: it names the hidden effect, and once that effect is in
+//! the model it says that nothing is missing. On the independent reference cases (two
+//! passes each), on synthetic no-effect cases whose perturbations leave only parameter
+//! combinations determined, and on other actuators.
+
+mod common;
+
+use servoscope_analysis::experiment::Experiment;
+use servoscope_analysis::fit::{noise_map, uncertain_params, Objective};
+use servoscope_analysis::synth::{
+    reference_inputs, synthesize, REFERENCE_EXPERIMENTS, REFERENCE_NOISE,
+};
+use servoscope_analysis::{diagnose, DiagnoseOptions, Diagnosis};
+use servoscope_blocks::effects::{catalog, effect};
+use servoscope_engine::diagram::set_parameters_si;
+use servoscope_engine::expr::Scope;
+use servoscope_engine::Model;
+use std::time::Instant;
+
+fn run(model: &Model, exps: &[Experiment], label: &str) -> Diagnosis {
+    let reg = servoscope_blocks::registry();
+    let sim = model.diagram.simulation.clone();
+    let t = Instant::now();
+    let d = diagnose(
+        model,
+        &reg,
+        &catalog(),
+        exps,
+        &sim,
+        &DiagnoseOptions::default(),
+        &|_| {},
+    )
+    .unwrap();
+    eprintln!(
+        "{label}: verdict {} in {:.0} s; {}",
+        d.verdict,
+        t.elapsed().as_secs_f64(),
+        d.summary
+    );
+    for c in d.candidates.iter().take(4) {
+        eprintln!(
+            "  {} on {}: chi2/N {:.3}, gain {:.1}, cv {:?}, {}",
+            c.effect,
+            c.block,
+            c.chi2 / d.n_residuals as f64,
+            c.bic_gain,
+            c.cv_gain,
+            c.evidence
+        );
+    }
+    for c in &d.noise {
+        eprintln!(
+            "  noise {} {:.3e} (+- {:.1} %)",
+            c.channel,
+            c.sigma,
+            100.0 * c.relative_error
+        );
+    }
+    d
+}
+
+fn case(name: &str) -> Option<Vec<Experiment>> {
+    let dir = common::shared(&format!("cases/{name}"))?;
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "csv"))
+        .collect();
+    files.sort();
+    Some(
+        files
+            .iter()
+            .map(|f| Experiment::from_file(f, &[]).unwrap())
+            .collect(),
+    )
+}
+
+/// The first pass names the labelled effect; with it applied, the second says none.
+#[test]
+fn public_cases_say_the_effect_then_none() {
+    let expected = [
+        ("p0_nominal", "none"),
+        ("p1_calibration", "none"),
+        ("p2_laminar", "laminar_orifice"),
+        ("p3_friction", "stribeck_friction"),
+        ("p4_leakage", "piston_leakage"),
+        ("p5_overlap", "spool_overlap"),
+        ("p6_sensor_lag", "sensor_lag"),
+    ];
+    let only: Option<String> = std::env::var("TRUST_CASES").ok();
+    for (name, truth) in expected {
+        if only
+            .as_ref()
+            .is_some_and(|o| !o.split(',').any(|c| c == name))
+        {
+            continue;
+        }
+        let Some(exps) = case(name) else { return };
+        let first = run(&common::ddv(), &exps, name);
+        assert_eq!(first.verdict, truth, "{name}: {}", first.summary);
+        let Some(best) = first.best() else {
+            assert!(
+                first.floor.reached,
+                "{name}: no hidden effect, and the calibrated model is at its noise floor: {:?}",
+                first.floor
+            );
+            continue;
+        };
+        let applied = Model::from_diagram(best.diagram.clone());
+        let second = run(&applied, &exps, &format!("{name} + {truth}"));
+        assert_eq!(
+            second.verdict, "none",
+            "{name}, second pass: {}",
+            second.summary
+        );
+    }
+}
+
+/// Reference experiments of the canonical actuator with the uncertain parameters scaled.
+fn perturbed_reference(factors: &[(&str, f64)], seed: u64) -> (Vec<Experiment>, Scope) {
+    let model = common::ddv();
+    let reg = servoscope_blocks::registry();
+    let nominal = model.parameters(&Scope::new()).unwrap();
+    let truth: Scope = factors
+        .iter()
+        .map(|(k, f)| (k.to_string(), nominal[*k] * f))
+        .collect();
+    let mut d = model.diagram.clone();
+    set_parameters_si(&mut d, &truth);
+    let truth_model = Model::from_diagram(d);
+    let sim = model.diagram.simulation.clone();
+    let exps = REFERENCE_EXPERIMENTS
+        .iter()
+        .enumerate()
+        .map(|(k, n)| {
+            let inputs = reference_inputs(n).unwrap();
+            synthesize(
+                &truth_model,
+                &reg,
+                &Scope::new(),
+                &inputs,
+                &REFERENCE_NOISE,
+                seed + k as u64,
+                &sim,
+            )
+            .unwrap()
+        })
+        .collect();
+    (exps, truth)
+}
+
+/// Calibration reaches the chi-square of the true parameters (within 1 %) and the
+/// diagnosis says none, though the data determine only combinations of them.
+fn no_effect_case(factors: &[(&str, f64)], seed: u64) {
+    let (exps, truth) = perturbed_reference(factors, seed);
+    let model = common::ddv();
+    let reg = servoscope_blocks::registry();
+    let sim = model.diagram.simulation.clone();
+    let noise = noise_map(&exps, &model.diagram.outport_names());
+    let obj = Objective::new(&model, &reg, &exps, &sim, noise);
+    let params = uncertain_params(&model, None).unwrap();
+    let nominal = model.parameters(&Scope::new()).unwrap();
+    let values: Vec<f64> = params
+        .iter()
+        .map(|p| truth.get(&p.name).copied().unwrap_or(nominal[&p.name]))
+        .collect();
+    let at_truth = obj.chi2_at(&params, &values).unwrap();
+    let d = run(&model, &exps, &format!("no effect, {factors:?}"));
+    let ratio = d.calibrated.chi2 / at_truth;
+    assert!(
+        ratio < 1.01,
+        "calibration ends at {ratio:.4} x the chi-square of the truth; {:?}",
+        d.calibrated.params
+    );
+    assert_eq!(d.verdict, "none", "{}", d.summary);
+    assert!(d.summary.contains("nothing is missing"), "{}", d.summary);
+}
+
+#[test]
+fn bulk_modulus_and_mass_off_in_the_same_ratio() {
+    no_effect_case(
+        &[("beta", 1.15), ("M", 1.15), ("B", 1.2), ("Cd", 0.95)],
+        500,
+    );
+}
+
+#[test]
+fn all_five_uncertain_parameters_off() {
+    no_effect_case(
+        &[
+            ("beta", 1.2),
+            ("Cd", 0.88),
+            ("wn", 1.1),
+            ("M", 1.15),
+            ("B", 0.85),
+        ],
+        600,
+    );
+}
+
+/// An effect hidden in the truth: its id, its block and its parameter values.
+#[derive(Debug)]
+struct Hidden<'a> {
+    effect: &'a str,
+    block: &'a str,
+    values: &'a [(&'a str, f64)],
+}
+
+/// A model's own experiments, synthesised from a truth with `hidden` (or nothing), with
+/// white noise of `noise` per channel.
+fn synthetic_suite(
+    model: &Model,
+    inputs: &[servoscope_analysis::io::Table],
+    hidden: Option<&Hidden>,
+    noise: &[(&str, f64)],
+    seed: u64,
+) -> Vec<Experiment> {
+    let reg = servoscope_blocks::registry();
+    let mut d = model.diagram.clone();
+    if let Some(h) = hidden {
+        d = effect(h.effect).unwrap().apply(&d, h.block).unwrap();
+        let scope: Scope = h.values.iter().map(|(k, v)| (k.to_string(), *v)).collect();
+        set_parameters_si(&mut d, &scope);
+    }
+    let truth = Model::from_diagram(d);
+    let sim = model.diagram.simulation.clone();
+    inputs
+        .iter()
+        .enumerate()
+        .map(|(k, t)| {
+            synthesize(&truth, &reg, &Scope::new(), t, noise, seed + k as u64, &sim).unwrap()
+        })
+        .collect()
+}
+
+/// Reference signals for Hopsan's Position Servo, at 1 kHz: steps and sines around mid-stroke.
+fn servo_inputs() -> Vec<servoscope_analysis::io::Table> {
+    use std::f64::consts::PI;
+    type Shape = (&'static str, f64, fn(f64) -> f64);
+    let shapes: [Shape; 4] = [
+        ("step_large", 2.0, |t| if t < 0.5 { 0.3 } else { 0.6 }),
+        ("step_small", 2.0, |t| if t < 0.5 { 0.5 } else { 0.52 }),
+        ("sine_small", 2.0, |t| {
+            0.5 + 0.04 * (2.0 * PI * 0.7 * t).sin()
+        }),
+        ("sine_large", 2.0, |t| {
+            0.5 + 0.15 * (2.0 * PI * 0.3 * t).sin()
+        }),
+    ];
+    shapes
+        .iter()
+        .map(|(name, len, f)| {
+            let n = (len * 1000.0_f64).round() as usize;
+            let time: Vec<f64> = (0..=n).map(|k| k as f64 * 1e-3).collect();
+            let mut cols = indexmap::IndexMap::new();
+            cols.insert("x_ref".to_string(), time.iter().map(|&t| f(t)).collect());
+            servoscope_analysis::io::Table::from_si(&format!("{name}.csv"), time, cols)
+        })
+        .collect()
+}
+
+fn servo() -> Model {
+    Model::load(&common::root().join("models/position_servo_hopsan_driven.ron")).unwrap()
+}
+
+const SERVO_NOISE: [(&str, f64); 3] = [("x", 1e-4), ("pa", 2e4), ("pb", 2e4)];
+
+fn servo_case(hidden: Option<Hidden>, expected: &str) {
+    let model = servo();
+    let exps = synthetic_suite(&model, &servo_inputs(), hidden.as_ref(), &SERVO_NOISE, 900);
+    let d = run(&model, &exps, &format!("position servo, {hidden:?}"));
+    assert_eq!(d.verdict, expected, "{}", d.summary);
+}
+
+#[test]
+fn position_servo_without_an_effect_says_none() {
+    servo_case(None, "none");
+}
+
+#[test]
+fn position_servo_sensor_lag_is_found_though_calibration_can_absorb_it() {
+    let hidden = Hidden {
+        effect: "sensor_lag",
+        block: "sensor",
+        values: &[("sensor_tau_s", 0.006)],
+    };
+    servo_case(Some(hidden), "sensor_lag");
+}
+
+#[test]
+fn position_servo_leakage_is_found() {
+    let hidden = Hidden {
+        effect: "piston_leakage",
+        block: "cylinder",
+        values: &[("cylinder_C_l", 2e-11)],
+    };
+    servo_case(Some(hidden), "piston_leakage");
+}
+
+#[test]
+fn position_servo_friction_is_found() {
+    let hidden = Hidden {
+        effect: "stribeck_friction",
+        block: "mass",
+        values: &[("mass_Fc", 300.0), ("mass_Fs", 500.0), ("mass_vs", 0.01)],
+    };
+    servo_case(Some(hidden), "stribeck_friction");
+}
+
+/// Two hidden effects, found one per round: the error ends within 1.2 times the truth's
+/// and the friction lands in the right basin (each parameter within three of its
+/// standard errors of the truth).
+#[test]
+fn two_hidden_effects_in_two_rounds() {
+    let model = common::ddv();
+    let reg = servoscope_blocks::registry();
+    let sim = model.diagram.simulation.clone();
+    let truth_values = [
+        ("valve_Re_t", 800.0),
+        ("piston_Fc", 200.0),
+        ("piston_Fs", 350.0),
+        ("piston_vs", 0.005),
+    ];
+    let mut d = effect("laminar_orifice")
+        .unwrap()
+        .apply(&model.diagram, "valve")
+        .unwrap();
+    d = effect("stribeck_friction")
+        .unwrap()
+        .apply(&d, "piston")
+        .unwrap();
+    let scope: Scope = truth_values
+        .iter()
+        .map(|(k, v)| (k.to_string(), *v))
+        .collect();
+    set_parameters_si(&mut d, &scope);
+    let truth = Model::from_diagram(d);
+    let exps: Vec<Experiment> = REFERENCE_EXPERIMENTS
+        .iter()
+        .enumerate()
+        .map(|(k, n)| {
+            let inputs = reference_inputs(n).unwrap();
+            synthesize(
+                &truth,
+                &reg,
+                &Scope::new(),
+                &inputs,
+                &REFERENCE_NOISE,
+                700 + k as u64,
+                &sim,
+            )
+            .unwrap()
+        })
+        .collect();
+    let floor = servoscope_analysis::compare(&truth, &reg, &Scope::new(), &exps, &sim)
+        .unwrap()
+        .error;
+    let mut current = model;
+    let mut found = Vec::new();
+    for round in 1..=2 {
+        let d = run(&current, &exps, &format!("two effects, round {round}"));
+        let best = d
+            .best()
+            .unwrap_or_else(|| panic!("round {round}: {}", d.summary));
+        found.push(best.effect.clone());
+        current = Model::from_diagram(best.diagram.clone());
+        if round == 2 {
+            assert!(
+                best.error < 1.2 * floor,
+                "error {:.4} % against the truth's {:.4} %",
+                100.0 * best.error,
+                100.0 * floor
+            );
+            for (k, v) in &truth_values[1..] {
+                let (fit, sigma) = best.params[*k];
+                assert!(
+                    (fit - v).abs() <= 3.0 * sigma,
+                    "{k}: {fit:.4e} +- {sigma:.2e} against the truth {v:.4e}"
+                );
+            }
+        }
+    }
+    found.sort();
+    assert_eq!(found, ["laminar_orifice", "stribeck_friction"]);
+}
