@@ -148,7 +148,8 @@ pub struct DiagnoseOptions {
     pub fit: FitOptions,
     /// How many leading candidates get cross-validated.
     pub cross_validate: usize,
-    /// How many leading candidates are refitted jointly with the uncertain parameters.
+    /// How many leading candidates are refitted jointly with the uncertain parameters at
+    /// most: refinement goes down the ranking until one explains the data to their noise.
     pub refine: usize,
     /// Restrict to these effect ids (empty: all).
     pub only: Vec<String>,
@@ -166,7 +167,7 @@ impl Default for DiagnoseOptions {
                 restart: true,
             },
             cross_validate: 2,
-            refine: 2,
+            refine: 4,
             only: Vec::new(),
         }
     }
@@ -378,13 +379,25 @@ impl Run<'_> {
         let params = crate::fit::uncertain_params(&m, None).ok()?;
         let own: Vec<f64> = params.iter().map(|p| c.values[&p.name]).collect();
         let from_nominal = self.nominal_starts(e, &c.block, &c.params);
-        let starts = [
-            own.clone(),
-            best_start(&obj, &params, &own, &from_nominal).unwrap_or(own),
-        ];
-        let fits: Vec<FitResult> = starts
+        let nominal = best_start(&obj, &params, &own, &from_nominal).unwrap_or(own.clone());
+        // The start that fits better gets the global fit, the other a local one.
+        let mut starts = [own, nominal];
+        let scores: Vec<f64> = starts
+            .iter()
+            .map(|s| obj.chi2_at(&params, s).unwrap_or(f64::INFINITY))
+            .collect();
+        if scores[1] < scores[0] {
+            starts.swap(0, 1);
+        }
+        let local = FitOptions {
+            restart: false,
+            phase_free: false,
+            ..self.opts.fit.clone()
+        };
+        let fits: Vec<FitResult> = [&self.opts.fit, &local]
             .par_iter()
-            .filter_map(|s| fit_global(&obj, &params, s, &self.opts.fit, &|_, _| {}).ok())
+            .zip(starts.par_iter())
+            .filter_map(|(opts, s)| fit_global(&obj, &params, s, opts, &|_, _| {}).ok())
             .collect();
         let best = fits
             .into_iter()
@@ -421,15 +434,16 @@ impl Run<'_> {
         starts
     }
 
-    /// The baseline re-calibrated from each leader's values of the shared parameters.
-    /// Returns the better baseline when one beats the calibration.
+    /// The baseline re-calibrated from the values of the shared parameters of each
+    /// leader in contention (those cross-validated). Returns the better baseline when one
+    /// beats the calibration.
     fn recalibrate_warm(
         &self,
         candidates: &[Candidate],
         cal: &Diagram,
         chi2_cal: f64,
     ) -> Result<Option<(Stage, Diagram)>> {
-        let lead = leaders(candidates, self.opts.refine);
+        let lead = leaders(candidates, self.opts.cross_validate);
         if lead.is_empty() {
             return Ok(None);
         }
