@@ -1,5 +1,5 @@
-//! The reference actuator (ddv_actuator.md) written out by hand: its equations once, then
-//! run two ways. `run` steps them with RK4 in a loop of its own (figure 1's baseline, in
+//! The reference actuator (docs/reference_actuator.md) written out by hand: its
+//! equations once, then run two ways. `run` steps them with RK4 in a loop of its own (figure 1's baseline, in
 //! the forms of [`Form`]); `EquationsKernel` hands the same equations to the engine as its
 //! kernel, so that the engine's own cost (driver, stepper, caches, event functions) shows
 //! apart from the blocks'. Bench code only: the engine never uses it.

@@ -35,7 +35,7 @@ pub enum Command {
     Effects,
     /// Linearise a model at rest (or at given inputs) and print its Bode response.
     Bode(BodeArgs),
-    /// ARX identification (seed 002): fit y(k) from past outputs and inputs on one record,
+    /// ARX identification: fit y(k) from past outputs and inputs on one record,
     /// validate on another.
     Arx(ArxArgs),
     /// Find which physical effect the model is missing.

@@ -1,4 +1,4 @@
-//! The seed-004 pump-controlled EHA (models/eha_pump.ron, the authors' structure) against
+//! The pump-controlled EHA of Ivliev et al. (models/eha_pump.ron, the authors' structure) against
 //! their real bench logs (../shared/data/eha_bench, never copied into the repository).
 //! Skips with a message when the logs are absent.
 

@@ -1,5 +1,5 @@
 //! The reference actuator linearised at rest reproduces the small-signal closed-loop
-//! response that reference/ddv_actuator.md derives: about -0.35 dB / -60 deg at 6 Hz and
+//! response that docs/reference_actuator.md states: about -0.35 dB / -60 deg at 6 Hz and
 //! -1.7 dB / -104 deg at 10 Hz.
 
 use servoscope_analysis::linearize::linearize;

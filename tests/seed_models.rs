@@ -1,4 +1,4 @@
-//! The reference models of the seed systems: every models/*.ron compiles and runs, and one
+//! The reference models of the published systems (docs/sources.md): every models/*.ron compiles and runs, and one
 //! behavioural check per model; the Di Rito test shows the paper's key finding.
 
 mod common;

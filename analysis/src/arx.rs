@@ -1,7 +1,7 @@
-//! Black-box input-output models (seed 002, Ljung): ARX by linear least squares and
-//! ARMAX by extended least squares (the pseudo-linear regression that adds past
-//! residuals to the regressor), with one-step and simulation prediction and the fit %
-//! used to validate on a separate record.
+//! Black-box input-output models (Ljung; used on Brito's bench, docs/sources.md): ARX
+//! by linear least squares and ARMAX by extended least squares (the pseudo-linear
+//! regression that adds past residuals to the regressor), with one-step and simulation
+//! prediction and the fit % used to validate on a separate record.
 //!
 //! Ljung's convention: A(q) y(k) = B(q) u(k) + C(q) e(k), with
 //! A = 1 + a1 q^-1 + ... + a_na q^-na, B = q^-nk (b1 + b2 q^-1 + ... + b_nb q^-(nb-1)),

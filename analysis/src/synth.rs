@@ -1,5 +1,5 @@
 //! Synthetic measurements: the inputs of the six reference experiments of the
-//! canonical actuator (reference/ddv_actuator.md) and a generator that plays them into
+//! canonical actuator (docs/reference_actuator.md) and a generator that plays them into
 //! a truth model and adds seeded white noise. For demos and tests of the diagnosis.
 
 use crate::experiment::{run_compiled, Experiment};

@@ -6,7 +6,7 @@ use std::f64::consts::TAU;
 
 /// First-order lag: `tau dy/dt = gain u - y`, `y(0) = x0`. One state (the output).
 /// Input `u` [`quantity`] (lagged), output `y` [`out`]. Params: `tau` = 1 s (> 0),
-/// `gain` = 1, `x0` = 0. (effects.md `sensor_lag` is this block with tau = tau_s.)
+/// `gain` = 1, `x0` = 0. (docs/effects.md `sensor_lag` is this block with tau = tau_s.)
 pub struct FirstOrderLag {
     tau: f64,
     gain: f64,

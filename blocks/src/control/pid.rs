@@ -7,8 +7,8 @@ use servoscope_engine::{Block, BlockSpec, Built, Io, ParamError, ParamResult, Pa
 ///
 /// ```text
 /// e   = r - y, set to 0 when |e| <= dead_band
-/// P   = kp e  (e >= 0),   kp_neg e  (e < 0)          direction-dependent gain (seed 004)
-/// I   = ki * integral(e), clamped to [i_min, i_max]  (integrator clamp, seed 004)
+/// P   = kp e  (e >= 0),   kp_neg e  (e < 0)          direction-dependent gain (Ivliev et al.)
+/// I   = ki * integral(e), clamped to [i_min, i_max]  (integrator clamp, Ivliev et al.)
 /// D   = filtered de/dt = s / (tf s + 1) e
 /// u   = clamp(P + I + kd D, u_min, u_max)
 /// ```
@@ -20,7 +20,7 @@ use servoscope_engine::{Block, BlockSpec, Built, Io, ParamError, ParamResult, Pa
 /// * `sample_time` = 0: continuous. States: the integral term `I` (in output units, only
 ///   when ki != 0) and the derivative filter state (only when kd != 0). With ki = kd = 0
 ///   the block has no state at all and `u = clamp(kp_dir (r - y), u_min, u_max)`: the
-///   proportional controller of `ddv_actuator.md`.
+///   proportional controller of docs/reference_actuator.md.
 /// * `sample_time` = T > 0: discrete, evaluated at t = 0, T, 2T, ... and held between
 ///   hits; backward-Euler integrator `I_k = I_{k-1} + ki T e_k`, filtered derivative
 ///   `D_k = (tf D_{k-1} + e_k - e_{k-1}) / (tf + T)` (tf = 0 gives the plain difference).

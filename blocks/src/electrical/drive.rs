@@ -100,7 +100,7 @@ pub fn build_bldc(p: &Params) -> ParamResult<Built> {
     ))
 }
 
-/// Averaged PWM H-bridge (seed 004: 24 V supply, antiphase legs, duty limit
+/// Averaged PWM H-bridge (Ivliev et al.: 24 V supply, antiphase legs, duty limit
 /// 5398/5400): `v = v_supply * clamp(d, -duty_max, duty_max)` with `d = 0` inside the
 /// dead band `|duty| <= dead_band`, so `|v| <= v_supply` (supply saturation).
 /// Input `duty` [signal] (direct), output `v` [voltage].

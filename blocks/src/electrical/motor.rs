@@ -2,7 +2,7 @@
 
 use servoscope_engine::{Block, BlockSpec, Built, Io, ParamResult, Params, Quantity};
 
-/// Permanent-magnet brushed DC motor (seed 004, stock Simscape DC motor; also the
+/// Permanent-magnet brushed DC motor (Ivliev et al., stock Simscape DC motor; also the
 /// equivalent-DC model of a BLDC, Hussain §2.10):
 ///
 /// ```text

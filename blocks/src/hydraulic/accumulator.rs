@@ -5,7 +5,7 @@ use servoscope_engine::{
     Block, BlockKind, BlockSpec, Built, Io, ParamError, ParamResult, Params, Quantity,
 };
 
-/// Gas-charged accumulator with a polytropic gas law (Hussain thesis ch. 6, seed 000):
+/// Gas-charged accumulator with a polytropic gas law (Hussain thesis ch. 6):
 ///
 /// `(p + p_atm) V_gas^n = (p_pr + p_atm) V_g0^n`,  `V_gas = V_g0 - V_f`,  `dV_f/dt = q`
 ///

@@ -4,11 +4,11 @@ use super::beta_eff;
 use servoscope_engine::{Block, BlockKind, BlockSpec, Built, Io, ParamResult, Params, Quantity};
 
 /// Double-acting cylinder: two compressible chambers and the piston's hydraulic force
-/// (ddv_actuator.md chambers; Hussain thesis ch. 3, seed 000; Hopsan HydraulicCylinderC).
+/// (docs/reference_actuator.md; Hussain thesis ch. 3; Hopsan HydraulicCylinderC).
 ///
 /// `dpa/dt = beta_eff(pa) / max(v0a + ap x, v_min) (qa - Q_l - ap v)`
 /// `dpb/dt = beta_eff(pb) / max(v0b - ab x, v_min) (qb + Q_l + ab v)`
-/// `Q_l = c_l (pa - pb)` (effects.md `piston_leakage`), `beta_eff` from effects.md
+/// `Q_l = c_l (pa - pb)` (docs/effects.md `piston_leakage`), `beta_eff` from its
 /// `air_entrainment` (equal to `beta` when `eps = 0`), `f = ap pa - ab pb`.
 ///
 /// Ports: inputs `qa`, `qb` [m^3/s] (flow into chambers A and B), `v` [m/s], `x` [m]

@@ -4,7 +4,7 @@ use super::beta_eff;
 use servoscope_engine::{Block, BlockKind, BlockSpec, Built, Io, ParamResult, Params, Quantity};
 
 /// Lumped hydraulic line (one R-C segment; Hagen-Poiseuille resistance, Hussain thesis
-/// seed 000 "hoses"; a causal counterpart of Hopsan's line volumes):
+/// "hoses"; a causal counterpart of Hopsan's line volumes):
 ///
 /// `q1 = (p1 - p2) / R`,  `R = 128 mu L / (pi d^4)` (laminar pipe flow)
 /// `dp2/dt = beta_eff(p2) / V (q1 - q2)`, `V = pi d^2 L / 4`

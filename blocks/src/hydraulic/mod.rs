@@ -25,10 +25,10 @@ pub mod volume;
 /// Atmospheric pressure used by the air-entrainment law and the accumulator (Pa).
 pub const P_ATM: f64 = 101_325.0;
 
-/// Polytropic exponent of the entrained air (effects.md `air_entrainment`).
+/// Polytropic exponent of the entrained air (docs/effects.md `air_entrainment`).
 const AIR_N: f64 = 1.4;
 
-/// Effective bulk modulus of oil with entrained free air (effects.md `air_entrainment`):
+/// Effective bulk modulus of oil with entrained free air (docs/effects.md `air_entrainment`):
 ///
 /// `beta_eff(p) = beta / (1 + eps (p_atm/(p + p_atm))^(1/1.4) beta / (1.4 (p + p_atm)))`
 ///

@@ -11,7 +11,7 @@ const D_SEEN: usize = 1; // last command received (0/1)
 const D_LEN: usize = 2; // number of pending switchings
 const D_Q: usize = 3; // pending switchings: (due time, value) pairs
 
-/// 2/2 on/off valve (seed 004 solenoid valves V1-V3; effects.md `valve_switching_delay`):
+/// 2/2 on/off valve (Ivliev et al.'s solenoid valves; docs/effects.md `valve_switching_delay`):
 /// the command `s` (on when `s > 0.5`) takes effect `t_sw` later (pure delay, located by
 /// zero crossings and kept in a small queue of pending switchings); the opening `x`
 /// then follows with a first-order travel, `tau dx/dt = cmd(t - t_sw) - x`;

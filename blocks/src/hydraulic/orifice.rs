@@ -6,7 +6,7 @@ use servoscope_engine::{
 
 /// Regularised turbulent orifice law with flow coefficient `k = Cd A sqrt(2/rho)`:
 ///
-/// `q = k dp / (dp^2 + dp_tr^2)^(1/4)`  (ddv_actuator.md, exactly this form)
+/// `q = k dp / (dp^2 + dp_tr^2)^(1/4)`  (docs/reference_actuator.md, exactly this form)
 ///
 /// For `|dp| >> dp_tr` this is Bernoulli, `q = k sign(dp) sqrt(|dp|)`; near `dp = 0` it
 /// is linear with slope `k / sqrt(dp_tr)`, so it is smooth for a stiff solver.
@@ -15,7 +15,7 @@ pub fn turbulent_flow(k: f64, dp: f64, dp_tr: f64) -> f64 {
     k * dp / (dp * dp + dp_tr * dp_tr).sqrt().sqrt()
 }
 
-/// Solves the Reynolds-dependent orifice law (effects.md `laminar_orifice`, Di Rito
+/// Solves the Reynolds-dependent orifice law (docs/effects.md `laminar_orifice`, Di Rito
 /// eqs. 4-10) for the flow magnitude:
 ///
 /// `Q = tanh(sqrt(Re/Re_t)) Q_T`,  `Re = c_re |Q|`
@@ -230,11 +230,11 @@ pub(crate) fn edge_params(p: &Params) -> ParamResult<(f64, f64, f64)> {
 ///
 /// Equations (dp = p1 - p2):
 /// - `law = "turbulent"`: `q = Cd A sqrt(2/rho) dp / (dp^2 + dp_tr^2)^(1/4)`
-///   (ddv_actuator.md orifice law; Hussain thesis seed 000, sharp-edge orifice).
+///   (docs/reference_actuator.md; Hussain thesis, sharp-edged orifice).
 /// - `law = "laminar"`: `q = k_lam dp` (default `k_lam` = the small-dp slope of the
 ///   turbulent law, `Cd A sqrt(2/rho) / sqrt(dp_tr)`).
 /// - `law = "reynolds"`: `Cd(Re) = Cd tanh(sqrt(Re/re_t))`, `Re = rho |q| d_h / (mu A)`,
-///   `d_h` default `sqrt(4A/pi)` (effects.md `laminar_orifice`, Di Rito seed 003); the
+///   `d_h` default `sqrt(4A/pi)` (docs/effects.md `laminar_orifice`, Di Rito et al.); the
 ///   implicit equation is solved by [`reynolds_flow`].
 ///
 /// Parameters: `cd` 0.67, `area` 1e-6 m^2 (> 0), `rho` 850 kg/m^3, `dp_tr` 1e3 Pa,

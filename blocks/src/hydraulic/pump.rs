@@ -2,15 +2,15 @@
 
 use servoscope_engine::{Block, BlockKind, BlockSpec, Built, Io, ParamResult, Params, Quantity};
 
-/// Fixed-displacement pump with leakage and torque losses (Hussain thesis seed 000
-/// fixed-displacement pump; effects.md `pump_leakage`, seed 004; Hopsan
+/// Fixed-displacement pump with leakage and torque losses (Hussain thesis
+/// fixed-displacement pump; docs/effects.md `pump_leakage`, Ivliev et al.; Hopsan
 /// HydraulicFixedDisplacementPump):
 ///
 /// `q = D omega - k_l (p_out - p_in)`
 /// `torque = D (p_out - p_in) + b_v omega + (t_c + k_tp |p_out - p_in|) tanh(omega / w_eps)`
 ///
 /// (`k_tp` is the pressure-dependent friction torque of the Simscape analytical pump,
-/// seed 004: `T_0 + k_TP |dp|`.)
+/// Ivliev et al.: `T_0 + k_TP |dp|`.)
 ///
 /// Ports: inputs `omega` [rad/s] (shaft speed), `p_in` (suction), `p_out` (delivery) [Pa],
 /// all direct; outputs `q` [m^3/s] (delivered into the outlet, drawn from the inlet),

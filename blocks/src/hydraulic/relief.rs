@@ -10,8 +10,8 @@ fn smoothstep(s: f64) -> f64 {
     s * s * (3.0 - 2.0 * s)
 }
 
-/// Regularised check valve with cracking pressure (Hussain thesis seed 000 "check valve";
-/// seed 004 loader check valve: crack 0.3 bar, full open 1.2 bar).
+/// Regularised check valve with cracking pressure (Hussain thesis "check valve";
+/// Ivliev et al.'s loader check valve: crack 0.3 bar, full open 1.2 bar).
 ///
 /// `dp = p1 - p2`; opening `s = smoothstep((dp - p_crack) / p_open)` (C1, 0 when closed,
 /// 1 when fully open); `A = a_leak + (area - a_leak) s`; `q = orifice(A, dp)` with the
@@ -68,7 +68,7 @@ pub const CHECK_VALVE: BlockKind = BlockKind {
 };
 
 /// Dynamic pressure relief valve with first-order opening, after Hopsan's
-/// `HydraulicPressureReliefValve` (anchors/hopsan/README.md) written as a continuous ODE
+/// `HydraulicPressureReliefValve` (docs/sources.md) written as a continuous ODE
 /// (the TLM impedance terms vanish: `gamma = 1`, `b2 = 0`).
 ///
 /// Flow coefficient `x0 = x0max xr`, `x0max = q_nom / sqrt(p_nom)`;

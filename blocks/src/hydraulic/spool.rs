@@ -3,7 +3,7 @@
 use servoscope_engine::{Block, BlockKind, BlockSpec, Built, Io, ParamResult, Params, Quantity};
 
 /// DDV spool: linear force motor with a first-order lag driving a second-order spool
-/// (Hussain thesis eq. 2.2, seed 000; ddv_actuator.md):
+/// (Hussain thesis eq. 2.2; docs/reference_actuator.md):
 ///
 /// `xv(s)/u(s) = Kfs wn^2 / ((tau_p s + 1)(s^2 + 2 zeta wn s + wn^2))`
 ///
@@ -13,7 +13,7 @@ use servoscope_engine::{Block, BlockKind, BlockSpec, Built, Io, ParamResult, Par
 /// `tau_p df/dt = Kfs u - f`, `dxv/dt = vs`, `dvs/dt = wn^2 (f - xv) - 2 zeta wn vs`.
 ///
 /// With `tau_p = 0` the lag is dropped (`f = Kfs u`, two states). With `v_max > 0` the
-/// spool rate is limited (effects.md `spool_rate_limit`): `vs` becomes a limited integrator,
+/// spool rate is limited (docs/effects.md `spool_rate_limit`): `vs` becomes a limited integrator,
 /// `dxv/dt = clamp(vs, -v_max, v_max)` and `dvs/dt = 0` while `|vs| >= v_max` and the
 /// acceleration pushes further out (anti-windup).
 ///

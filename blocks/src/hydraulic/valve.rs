@@ -71,10 +71,10 @@ fn bridge_ports(spec: BlockSpec) -> BlockSpec {
 /// Edge areas with `lap = x_ul - x_ol`:
 /// `A_PA = A_BT = w max(xv + lap, 0)`, `A_PB = A_AT = w max(lap - xv, 0)`;
 /// flows by [`bridge`]. With `x_ol = x_ul = 0` this is the critically centred valve of
-/// ddv_actuator.md (Hussain thesis ch. 3, seed 000); `x_ol` is effects.md
-/// `spool_overlap` (dead zone), `x_ul` effects.md `spool_underlap` (null leakage).
-/// `re_t > 0` selects the Reynolds-dependent Cd of effects.md `laminar_orifice`
-/// (Di Rito seed 003) with `Re = 2 rho |Q| / (mu w)`, each edge solved implicitly.
+/// docs/reference_actuator.md (Hussain thesis ch. 3); `x_ol` is docs/effects.md
+/// `spool_overlap` (dead zone), `x_ul` its `spool_underlap` (null leakage).
+/// `re_t > 0` selects the Reynolds-dependent Cd of its `laminar_orifice`
+/// (Di Rito et al.) with `Re = 2 rho |Q| / (mu w)`, each edge solved implicitly.
 ///
 /// Parameters: `cd` 0.67, `w` 4e-3 m (area gradient), `rho` 850 kg/m^3, `dp_tr` 1e3 Pa,
 /// `x_ol` 0 m, `x_ul` 0 m (not both nonzero), `re_t` 0 (0 = turbulent), `mu` 0.0128 Pa s.
@@ -225,7 +225,7 @@ pub const DIRECTIONAL_VALVE_43: BlockKind = BlockKind {
 
 // ---------------------------------------------------------------------------------------
 
-/// Hopsan-style 4/3 servo valve (Hopsan `Hydraulic43Valve`, anchors/hopsan/README.md):
+/// Hopsan-style 4/3 servo valve (Hopsan `Hydraulic43Valve`, docs/sources.md):
 /// the four-way bridge with its own second-order spool.
 ///
 /// Ports: inputs `xv_ref` [1] (normalised spool command -1..1, lagged), `ps`, `pt`, `pa`,
@@ -323,7 +323,7 @@ mod tests {
 
     const PS: f64 = 6.895e6;
 
-    /// ddv_actuator.md reference formulas, written out independently.
+    /// The formulas of docs/reference_actuator.md, written out independently.
     fn reference(xv: f64, pa: f64, pb: f64) -> (f64, f64) {
         let orifice = |a: f64, dp: f64| {
             0.67 * a * (2.0_f64 / 850.0).sqrt() * dp / (dp * dp + 1e3_f64 * 1e3).powf(0.25)

@@ -4,7 +4,7 @@ use super::beta_eff;
 use servoscope_engine::{Block, BlockKind, BlockSpec, Built, Io, ParamResult, Params, Quantity};
 
 /// Hydraulic capacitance (fixed volume, massless node with compressibility; Hussain
-/// thesis seed 000 "hydraulic capacitance"; effects.md `air_entrainment` for `eps`):
+/// thesis "hydraulic capacitance"; docs/effects.md `air_entrainment` for `eps`):
 ///
 /// `dp/dt = beta_eff(p) / V * (q1 + ... + qN)`
 ///

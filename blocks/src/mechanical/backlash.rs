@@ -2,7 +2,7 @@
 
 use servoscope_engine::{Block, BlockKind, BlockSpec, Built, Io, ParamResult, Params, Quantity};
 
-/// Backlash link (hinge play, Di Rito seed 003; effects.md `backlash`): the driven side
+/// Backlash link (hinge play, Di Rito et al.; docs/effects.md `backlash`): the driven side
 /// `x_out` stays put while the driver `x_in` moves inside the play `+-play`, and is
 /// dragged along once the gap closes. Regularised as a fast first-order follower of the
 /// dead-zone deflection, so it stays continuous for a stiff solver:

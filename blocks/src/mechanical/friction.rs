@@ -3,7 +3,7 @@
 use super::{read_lugre, read_stribeck, LuGre, Stribeck};
 use servoscope_engine::{Block, BlockKind, BlockSpec, Built, Io, ParamResult, Params, Quantity};
 
-/// Static Stribeck friction map (effects.md `stribeck_friction`):
+/// Static Stribeck friction map (docs/effects.md `stribeck_friction`):
 ///
 /// `F_f = (Fc + (Fs - Fc) exp(-(v/vs)^2)) tanh(v / v_eps) + b v`
 ///
@@ -38,7 +38,7 @@ pub const FRICTION: BlockKind = BlockKind {
     build: build_friction,
 };
 
-/// LuGre dynamic friction (effects.md `lugre_friction`; Hussain eqs. 3.3-3.5, seed 000):
+/// LuGre dynamic friction (docs/effects.md `lugre_friction`; Hussain eqs. 3.3-3.5):
 ///
 /// `dz/dt = v - sigma0 |v| z / g(v)`, `g(v) = Fc + (Fs - Fc) exp(-(v/vs)^2)`,
 /// `F_f = sigma0 z + sigma1 dz/dt + b v`

@@ -8,7 +8,7 @@ use servoscope_engine::{
 
 /// `|x_min|`, `|x_max|` at or beyond this mean "no end stop".
 const NO_STOP: f64 = 1e30;
-/// Spring rate used for `play > 0` when no `k_a` is given (effects.md `backlash`).
+/// Spring rate used for `play > 0` when no `k_a` is given (docs/effects.md `backlash`).
 const BACKLASH_K: f64 = 1e8;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -46,18 +46,18 @@ impl Link {
 /// (1e-15 m) at the same instant for ever.
 const CONTACT_TOL: f64 = 1e-10;
 
-/// Translational mass of the piston, rod and load (ddv_actuator.md piston and load;
-/// Hussain thesis seed 000 mass-spring-damper with LuGre; effects.md
+/// Translational mass of the piston, rod and load (docs/reference_actuator.md
+/// piston and load; Hussain's mass-spring-damper with LuGre; docs/effects.md
 /// `stribeck_friction`, `lugre_friction`, `attachment_compliance`, `backlash`).
 ///
 /// Rigid (`k_a = 0`): `m dv/dt = f + f_ext - b v - F_f(v)`, `dx/dt = v`.
 ///
-/// Compliant (`k_a > 0`, Di Rito seed 003): rod mass `m_r = rod_fraction m` driven by
+/// Compliant (`k_a > 0`, Di Rito et al.): rod mass `m_r = rod_fraction m` driven by
 /// `f`, load mass `m_l = (1 - rod_fraction) m`, joined by `F_s = k_a dz(x_r - x_l) +
 /// c_a (v_r - v_l)` with `c_a = 2 zeta_a sqrt(k_a m_l)`; `dz` is the dead zone of
 /// half-width `play` (backlash; spring and damper act only in contact):
 /// `m_r dv_r/dt = f - F_f(v_r) - F_s`, `m_l dv_l/dt = F_s + f_ext - b v_l`.
-/// `play > 0` with `k_a = 0` uses `k_a = 1e8` N/m (effects.md `backlash`).
+/// `play > 0` with `k_a = 0` uses `k_a = 1e8` N/m (docs/effects.md `backlash`).
 ///
 /// Friction on the rod, `friction` =
 /// - `"none"`: `F_f = 0`;

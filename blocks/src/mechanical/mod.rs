@@ -12,7 +12,7 @@ pub mod friction;
 pub mod mass;
 pub mod spring;
 
-/// Stribeck static friction curve (effects.md `stribeck_friction`):
+/// Stribeck static friction curve (docs/effects.md `stribeck_friction`):
 ///
 /// `g(v) = Fc + (Fs - Fc) exp(-(v/vs)^2)`, `F_f = g(v) tanh(v / v_eps)`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -37,7 +37,7 @@ impl Stribeck {
     }
 }
 
-/// LuGre friction (effects.md `lugre_friction`; Hussain thesis eqs. 3.3-3.5, seed 000):
+/// LuGre friction (docs/effects.md `lugre_friction`; Hussain thesis eqs. 3.3-3.5):
 ///
 /// `dz/dt = v - sigma0 |v| z / g(v)`, `F_f = sigma0 z + sigma1 dz/dt`
 /// with `g` the Stribeck curve.

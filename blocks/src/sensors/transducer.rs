@@ -7,7 +7,7 @@ use servoscope_engine::{Block, BlockSpec, Built, Io, ParamResult, Params};
 ///
 /// ```text
 /// x_m = x                          (tau = 0: input direct, no state)
-/// tau dx_m/dt = x - x_m,  x_m(0)=0 (tau > 0: effects.md sensor_lag, input lagged)
+/// tau dx_m/dt = x - x_m,  x_m(0)=0 (tau > 0: docs/effects.md sensor_lag, lagged)
 /// v   = gain x_m + offset + noise * n_k,   k = floor(t * noise_rate)
 /// y   = quantum * round(v / quantum)      (quantum > 0; e.g. 2.5e-5 m per encoder count)
 /// ```

@@ -4,7 +4,7 @@ use super::common::quantity;
 use servoscope_engine::{Block, BlockSpec, Built, Io, ParamError, ParamResult, Params};
 
 /// Transport (pure time) delay, `y(t) = u(t - delay)`: the `control_delay` effect of
-/// `effects.md` (valve command reaching the valve T_d later).
+/// docs/effects.md (valve command reaching the valve T_d later).
 ///
 /// With `delay` = 0 it is a passthrough (direct feedthrough, no history). With
 /// `delay` > 0 it runs `EveryStep`: `update` appends `(t, u)` to a ring buffer of

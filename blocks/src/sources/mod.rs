@@ -1,5 +1,5 @@
 //! Signal sources: constant, step, ramp, sine, square, log/linear chirp, the seeded
-//! random pulse train of seed 002 and the playback of a (t, value) table.
+//! random pulse train of Brito's bench and the playback of a (t, value) table.
 
 pub mod basic;
 pub mod playback;

@@ -1,10 +1,10 @@
-//! Seeded random pulse train (seed 002, Brito et al.: identification excitation).
+//! Seeded random pulse train (Brito: identification excitation).
 
 use crate::signal::common::{quantity, seed, SplitMix64};
 use servoscope_engine::{Block, BlockSpec, Built, Io, ParamError, ParamResult, Params};
 
 /// Random pulse train: a piecewise-constant signal whose level and hold time both change
-/// randomly from pulse to pulse (Brito et al., seed 002 §3.3/§4.1).
+/// randomly from pulse to pulse (Brito; docs/sources.md).
 ///
 /// Each hold time is drawn uniformly from [`w_min`, `w_max`] (paper: 0.01 ... 0.06 s) and
 /// rounded to a multiple of `sample_period` (1 ms at 1 kHz; 0 = no rounding), staying

@@ -8,7 +8,7 @@ use std::f64::consts::TAU;
 /// `f_inst = phi'(t) / (2 pi)` as a second output.
 ///
 /// Logarithmic sweep (`sweep` = "log", the default; exactly as in the reference
-/// actuator definition `ddv_actuator.md`, and the swept sine of the Hussain thesis):
+/// actuator, docs/reference_actuator.md, and the swept sine of the Hussain thesis):
 ///
 /// ```text
 /// phi(t)  = 2 pi f0 T / ln(f1/f0) * ((f1/f0)^(t/T) - 1)
