@@ -4,7 +4,7 @@
 use crate::compiled::{Compiled, OutSignal};
 use crate::diagram::Simulation;
 use crate::error::{Error, SimError};
-use crate::solver::{self, OdeSystem, Tolerances};
+use crate::solver::{self, OdeSystem, Stepper, Tolerances};
 use crate::trace::{RunStats, Trace};
 
 /// A sampled input signal, read by linear interpolation and held beyond its ends.
@@ -168,30 +168,6 @@ impl OdeSystem for System<'_> {
     }
 }
 
-/// Cubic Hermite interpolation between two accepted points.
-#[allow(clippy::too_many_arguments)]
-fn hermite(
-    t0: f64,
-    x0: &[f64],
-    f0: &[f64],
-    t1: f64,
-    x1: &[f64],
-    f1: &[f64],
-    t: f64,
-    out: &mut [f64],
-) {
-    let h = t1 - t0;
-    let s = if h > 0.0 { (t - t0) / h } else { 1.0 };
-    let (s2, s3) = (s * s, s * s * s);
-    let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
-    let h10 = s3 - 2.0 * s2 + s;
-    let h01 = -2.0 * s3 + 3.0 * s2;
-    let h11 = s3 - s2;
-    for i in 0..out.len() {
-        out[i] = h00 * x0[i] + h10 * h * f0[i] + h01 * x1[i] + h11 * h * f1[i];
-    }
-}
-
 /// Runs `model` over `spec` with the solver settings of `sim`. `progress` gets the
 /// fraction done now and then and may return false to cancel.
 pub fn simulate(
@@ -201,7 +177,16 @@ pub fn simulate(
     spec: &RunSpec,
     progress: &mut dyn FnMut(f64) -> bool,
 ) -> Result<Trace, Error> {
-    let n = model.n_states();
+    let mut stepper = stepper(model, sim)?;
+    check_span(spec)?;
+    stepper.set_structure(&model.jacobian_structure());
+    let channels = channels(model, spec)?;
+    let out_times = output_times(sim, spec)?;
+    Driver::new(model, inputs, stepper, spec, channels, out_times).run(progress)
+}
+
+/// The solver `sim` names, with its tolerances and step bounds.
+fn stepper(model: &Compiled, sim: &Simulation) -> Result<Box<dyn Stepper>, Error> {
     let fixed = !matches!(sim.solver.as_str(), "stiff" | "rodas4" | "dopri5");
     let h_max = match (fixed, sim.dt) {
         (true, Some(dt)) if dt > 0.0 => dt,
@@ -220,7 +205,7 @@ pub fn simulate(
         h_max,
         h_min: 1e-13,
     };
-    let mut stepper = solver::by_name(&sim.solver, n.max(1), &tol).ok_or_else(|| {
+    let stepper = solver::by_name(&sim.solver, model.n_states().max(1), &tol).ok_or_else(|| {
         Error::Usage(format!(
             "unknown solver '{}' (solvers: {})",
             sim.solver,
@@ -234,20 +219,28 @@ pub fn simulate(
             )));
         }
     }
+    Ok(stepper)
+}
+
+/// The run's start and end: finite, the end after the start.
+fn check_span(spec: &RunSpec) -> Result<(), Error> {
     if !(spec.t_start.is_finite() && spec.t_end.is_finite()) {
         return Err(Error::Usage(format!(
             "start and end time must be finite, got {} and {}",
             spec.t_start, spec.t_end
         )));
     }
-    stepper.set_structure(&model.jacobian_structure());
     if spec.t_end.partial_cmp(&spec.t_start) != Some(std::cmp::Ordering::Greater) {
         return Err(Error::Usage(format!(
             "end time {} must be after start time {}",
             spec.t_end, spec.t_start
         )));
     }
+    Ok(())
+}
 
+/// The recorded signals: the outports, then the probes.
+fn channels(model: &Compiled, spec: &RunSpec) -> Result<Vec<OutSignal>, Error> {
     let mut channels: Vec<OutSignal> = model.outputs().to_vec();
     for p in &spec.probes {
         channels.push(model.probe(p).ok_or_else(|| {
@@ -256,7 +249,12 @@ pub fn simulate(
             ))
         })?);
     }
-    let out_times: Vec<f64> = match &spec.output_times {
+    Ok(channels)
+}
+
+/// The output times inside the span: the given ones, else every `sim.output_dt`.
+fn output_times(sim: &Simulation, spec: &RunSpec) -> Result<Vec<f64>, Error> {
+    Ok(match &spec.output_times {
         Some(ts) => ts
             .iter()
             .copied()
@@ -277,208 +275,411 @@ pub fn simulate(
                 .map(|i| spec.t_start + (spec.t_end - spec.t_start) * i as f64 / k as f64)
                 .collect()
         }
-    };
-    let mut trace = Trace {
-        time: Vec::with_capacity(out_times.len()),
-        names: channels.iter().map(|c| c.name.clone()).collect(),
-        quantities: channels.iter().map(|c| c.quantity).collect(),
-        values: vec![Vec::with_capacity(out_times.len()); channels.len()],
-        stats: RunStats::default(),
-        final_state: Vec::new(),
-    };
-    let mut breaks: Vec<f64> = spec
-        .breakpoints
-        .iter()
-        .copied()
-        .filter(|t| *t > spec.t_start && *t < spec.t_end)
-        .collect();
-    breaks.sort_by(f64::total_cmp);
+    })
+}
 
-    let rates: Vec<f64> = model.sample_periods();
-    let mut next_hit: Vec<u64> = rates
-        .iter()
-        .map(|p| (spec.t_start / p - 1e-9).ceil().max(0.0) as u64)
-        .collect();
-    let mut hits = vec![false; rates.len()];
-    let n_g = model.n_crossings();
-    let (mut g0, mut g1, mut gm) = (vec![0.0; n_g], vec![0.0; n_g], vec![0.0; n_g]);
-    let (mut x_prev, mut f0, mut f1, mut xm, mut x1) = (
-        vec![0.0; n],
-        vec![0.0; n],
-        vec![0.0; n],
-        vec![0.0; n],
-        vec![0.0; n],
-    );
-    let every_step = model.has_every_step();
-    // Variable-step solvers do not stop at output times: outputs come from cubic Hermite
-    // interpolation of the states between accepted steps.
-    let interpolate = stepper.adaptive();
-    let mut f_valid = false;
-    // g1 holds the event functions at the current (t, x), nothing changed since.
-    let mut g1_is_now = false;
+/// The last accepted step as a cubic Hermite segment: both ends and the slopes there.
+struct Segment {
+    t0: f64,
+    x0: Vec<f64>,
+    f0: Vec<f64>,
+    t1: f64,
+    x1: Vec<f64>,
+    f1: Vec<f64>,
+}
 
-    let mut x = model.initial_state();
-    let mut t = spec.t_start;
-    let mut sys = System::new(model, inputs);
-    let mut stats = RunStats::default();
-    let mut stalled_events = 0usize;
-    let (mut oi, mut bi) = (0usize, 0usize);
-    sys.outputs_at(t, &x)?;
-    let mut last_report = t;
-    let span = spec.t_end - spec.t_start;
+impl Segment {
+    /// The state at `t` by cubic Hermite interpolation, into `out`.
+    fn at(&self, t: f64, out: &mut [f64]) {
+        let h = self.t1 - self.t0;
+        let s = if h > 0.0 { (t - self.t0) / h } else { 1.0 };
+        let (s2, s3) = (s * s, s * s * s);
+        let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
+        let h10 = s3 - 2.0 * s2 + s;
+        let h01 = -2.0 * s3 + 3.0 * s2;
+        let h11 = s3 - s2;
+        let (x0, f0, x1, f1) = (&self.x0, &self.f0, &self.x1, &self.f1);
+        for i in 0..out.len() {
+            out[i] = h00 * x0[i] + h10 * h * f0[i] + h01 * x1[i] + h11 * h * f1[i];
+        }
+    }
+}
 
-    loop {
-        // Sample hits due now.
+/// One run in progress. Each pass of [`Driver::run`] fires the sample hits due now,
+/// records the outputs due now, steps to the next stop, and if an event function
+/// changed sign locates the crossing and applies it there.
+struct Driver<'a> {
+    sys: System<'a>,
+    stepper: Box<dyn Stepper>,
+    /// Variable-step solvers do not stop at output times: outputs come from cubic
+    /// Hermite interpolation of the states between accepted steps.
+    interpolate: bool,
+    every_step: bool,
+    t_start: f64,
+    t_end: f64,
+    /// Input kinks inside the span, sorted; steps end on them.
+    breaks: Vec<f64>,
+    /// The next breakpoint not yet passed.
+    bi: usize,
+    channels: Vec<OutSignal>,
+    out_times: Vec<f64>,
+    /// The next output time not yet recorded.
+    oi: usize,
+    trace: Trace,
+    stats: RunStats,
+    /// Sample periods; the index of each period's next hit; which ones hit now.
+    rates: Vec<f64>,
+    next_hit: Vec<u64>,
+    hits: Vec<bool>,
+    t: f64,
+    x: Vec<f64>,
+    seg: Segment,
+    /// `seg.f0` holds the slope at the current (t, x).
+    f_valid: bool,
+    /// The event functions at the step's start, at its end, and at a trial time.
+    g0: Vec<f64>,
+    g1: Vec<f64>,
+    gm: Vec<f64>,
+    /// g1 holds the event functions at the current (t, x), nothing changed since.
+    g1_is_now: bool,
+    /// Scratch for interpolated states.
+    xm: Vec<f64>,
+    /// Events in a row located at the very start of their step.
+    stalled_events: usize,
+    last_report: f64,
+}
+
+impl<'a> Driver<'a> {
+    fn new(
+        model: &'a mut Compiled,
+        inputs: &'a mut Inputs,
+        stepper: Box<dyn Stepper>,
+        spec: &RunSpec,
+        channels: Vec<OutSignal>,
+        out_times: Vec<f64>,
+    ) -> Self {
+        let trace = Trace {
+            time: Vec::with_capacity(out_times.len()),
+            names: channels.iter().map(|c| c.name.clone()).collect(),
+            quantities: channels.iter().map(|c| c.quantity).collect(),
+            values: vec![Vec::with_capacity(out_times.len()); channels.len()],
+            stats: RunStats::default(),
+            final_state: Vec::new(),
+        };
+        let mut breaks: Vec<f64> = spec
+            .breakpoints
+            .iter()
+            .copied()
+            .filter(|t| *t > spec.t_start && *t < spec.t_end)
+            .collect();
+        breaks.sort_by(f64::total_cmp);
+        let rates: Vec<f64> = model.sample_periods();
+        let next_hit = rates
+            .iter()
+            .map(|p| (spec.t_start / p - 1e-9).ceil().max(0.0) as u64)
+            .collect();
+        let n = model.n_states();
+        let n_g = model.n_crossings();
+        let every_step = model.has_every_step();
+        let x = model.initial_state();
+        Driver {
+            sys: System::new(model, inputs),
+            interpolate: stepper.adaptive(),
+            stepper,
+            every_step,
+            t_start: spec.t_start,
+            t_end: spec.t_end,
+            breaks,
+            bi: 0,
+            channels,
+            out_times,
+            oi: 0,
+            trace,
+            stats: RunStats::default(),
+            hits: vec![false; rates.len()],
+            rates,
+            next_hit,
+            t: spec.t_start,
+            x,
+            seg: Segment {
+                t0: spec.t_start,
+                x0: vec![0.0; n],
+                f0: vec![0.0; n],
+                t1: spec.t_start,
+                x1: vec![0.0; n],
+                f1: vec![0.0; n],
+            },
+            f_valid: false,
+            g0: vec![0.0; n_g],
+            g1: vec![0.0; n_g],
+            gm: vec![0.0; n_g],
+            g1_is_now: false,
+            xm: vec![0.0; n],
+            stalled_events: 0,
+            last_report: spec.t_start,
+        }
+    }
+
+    fn run(mut self, progress: &mut dyn FnMut(f64) -> bool) -> Result<Trace, Error> {
+        self.sys.outputs_at(self.t, &self.x)?;
+        loop {
+            let any_hit = self.sample_hits()?;
+            self.events_at_start(any_hit)?;
+            self.record_due_outputs()?;
+            if self.at_end() {
+                break;
+            }
+            self.report_progress(progress)?;
+            let target = self.next_stop();
+            self.step(target)?;
+            let crossed = self.crossed()?;
+            if crossed || self.interpolate {
+                self.end_slopes()?;
+            }
+            let t_event = if crossed {
+                self.locate_crossing()?
+            } else {
+                self.t
+            };
+            if self.interpolate {
+                self.record_interpolated(t_event)?;
+            }
+            if crossed {
+                self.apply_crossing(t_event)?;
+            } else {
+                self.carry_end_slope();
+            }
+            self.g1_is_now = !crossed;
+            if self.every_step {
+                self.step_accepted()?;
+            }
+        }
+        progress(1.0);
+        Ok(self.finish())
+    }
+
+    /// Fires the sample rates due now; true when any fired.
+    fn sample_hits(&mut self) -> Result<bool, Error> {
+        let t = self.t;
         let mut any_hit = false;
-        for r in 0..rates.len() {
-            let th = next_hit[r] as f64 * rates[r];
-            hits[r] = th <= t + 1e-12 * t.abs().max(1.0);
-            if hits[r] {
-                next_hit[r] += 1;
+        for r in 0..self.rates.len() {
+            let th = self.next_hit[r] as f64 * self.rates[r];
+            self.hits[r] = th <= t + 1e-12 * t.abs().max(1.0);
+            if self.hits[r] {
+                self.next_hit[r] += 1;
                 any_hit = true;
             }
         }
         if any_hit {
-            sys.set_inputs(t);
-            sys.model.sample_hit(t, &mut x, &hits).map_err(Error::Sim)?;
-            stepper.reset();
-            f_valid = false;
+            self.sys.set_inputs(t);
+            self.sys
+                .model
+                .sample_hit(t, &mut self.x, &self.hits)
+                .map_err(Error::Sim)?;
+            self.stepper.reset();
+            self.f_valid = false;
         }
-        if n_g > 0 {
-            if g1_is_now && !any_hit {
-                std::mem::swap(&mut g0, &mut g1);
-            } else {
-                sys.outputs_at(t, &x)?;
-                sys.model.zero_crossings(t, &x, &mut g0);
-            }
-        }
-        // Record outputs due now.
-        while oi < out_times.len() && out_times[oi] <= t + 1e-12 * t.abs().max(1.0) {
-            sys.outputs_at(t, &x)?;
-            trace.time.push(out_times[oi]);
-            for (c, ch) in channels.iter().enumerate() {
-                trace.values[c].push(sys.model.signal(ch.slot));
-            }
-            oi += 1;
-        }
-        if t >= spec.t_end - 1e-12 * spec.t_end.abs().max(1.0) {
-            break;
-        }
-        if t - last_report > 0.01 * span {
-            last_report = t;
-            if !progress((t - spec.t_start) / span) {
-                return Err(SimError::Cancelled { t }.into());
-            }
-        }
-        while bi < breaks.len() && breaks[bi] <= t + 1e-12 {
-            bi += 1;
-        }
-        let mut target = spec.t_end;
-        if oi < out_times.len() && !interpolate {
-            target = target.min(out_times[oi]);
-        }
-        if bi < breaks.len() {
-            target = target.min(breaks[bi]);
-        }
-        for r in 0..rates.len() {
-            target = target.min(next_hit[r] as f64 * rates[r]);
-        }
-
-        // One accepted step.
-        let t_prev = t;
-        x_prev.copy_from_slice(&x);
-        t = if n > 0 {
-            stepper
-                .step(&mut sys, t, &mut x, target)
-                .map_err(|e| name_state(e, sys.model))?
-        } else {
-            target
-        };
-        stats.steps += 1;
-        let mut crossed = false;
-        if n_g > 0 {
-            sys.outputs_at(t, &x)?;
-            sys.model.zero_crossings(t, &x, &mut g1);
-            crossed = (0..n_g).any(|k| (g0[k] < 0.0) != (g1[k] < 0.0));
-        }
-        if crossed || interpolate {
-            if !f_valid {
-                sys.rhs(t_prev, &x_prev, &mut f0)?;
-            }
-            sys.rhs(t, &x, &mut f1)?;
-            x1.copy_from_slice(&x);
-        }
-        let mut t_event = t;
-        if crossed {
-            // Bisection on the interpolated states for the earliest sign change.
-            let (mut a, mut b) = (t_prev, t);
-            for _ in 0..60 {
-                let m = 0.5 * (a + b);
-                hermite(t_prev, &x_prev, &f0, t, &x1, &f1, m, &mut xm);
-                sys.outputs_at(m, &xm)?;
-                sys.model.zero_crossings(m, &xm, &mut gm);
-                if (0..n_g).any(|k| (g0[k] < 0.0) != (gm[k] < 0.0)) {
-                    b = m;
-                } else {
-                    a = m;
-                }
-                if b - a <= 1e-12 * b.abs().max(1e-3) {
-                    break;
-                }
-            }
-            t_event = b;
-            if t_event - t_prev <= STALLED_EVENT_SPAN * t_event.abs().max(1e-3) {
-                stalled_events += 1;
-                if stalled_events > MAX_STALLED_EVENTS {
-                    return Err(chattering(sys.model, &g0, &g1, t_event).into());
-                }
-            } else {
-                stalled_events = 0;
-            }
-        }
-        if interpolate {
-            while oi < out_times.len() && out_times[oi] <= t_event && out_times[oi] > t_prev {
-                let to = out_times[oi];
-                hermite(t_prev, &x_prev, &f0, t, &x1, &f1, to, &mut xm);
-                sys.outputs_at(to, &xm)?;
-                trace.time.push(to);
-                for (c, ch) in channels.iter().enumerate() {
-                    trace.values[c].push(sys.model.signal(ch.slot));
-                }
-                oi += 1;
-            }
-        }
-        if crossed {
-            hermite(t_prev, &x_prev, &f0, t, &x1, &f1, t_event, &mut x);
-            t = t_event;
-            sys.outputs_at(t, &x)?;
-            sys.model.zero_crossings(t, &x, &mut gm);
-            for k in 0..n_g {
-                if (g0[k] < 0.0) != (gm[k] < 0.0) {
-                    sys.model.handle_crossing(k, t, &mut x);
-                }
-            }
-            stepper.reset();
-            stats.events += 1;
-            sys.outputs_at(t, &x)?;
-            f_valid = false;
-        } else {
-            std::mem::swap(&mut f0, &mut f1);
-            f_valid = interpolate;
-        }
-        g1_is_now = !crossed;
-        if every_step {
-            sys.outputs_at(t, &x)?;
-            sys.model.step_accepted(t, &mut x);
-            f_valid = false;
-            g1_is_now = false;
-        }
+        Ok(any_hit)
     }
-    progress(1.0);
-    stats.rhs_evals = sys.rhs_evals;
-    trace.stats = stats;
-    trace.final_state = x;
-    Ok(trace)
+
+    /// The event functions at the step's start into `g0`: those of the last step's end
+    /// unless a sample hit changed the state since.
+    fn events_at_start(&mut self, any_hit: bool) -> Result<(), Error> {
+        if self.g0.is_empty() {
+            return Ok(());
+        }
+        if self.g1_is_now && !any_hit {
+            std::mem::swap(&mut self.g0, &mut self.g1);
+        } else {
+            self.sys.outputs_at(self.t, &self.x)?;
+            self.sys.model.zero_crossings(self.t, &self.x, &mut self.g0);
+        }
+        Ok(())
+    }
+
+    /// Records the outputs due at the current time.
+    fn record_due_outputs(&mut self) -> Result<(), Error> {
+        let t = self.t;
+        while self.oi < self.out_times.len()
+            && self.out_times[self.oi] <= t + 1e-12 * t.abs().max(1.0)
+        {
+            self.sys.outputs_at(t, &self.x)?;
+            self.record(self.out_times[self.oi]);
+        }
+        Ok(())
+    }
+
+    /// Appends the signals the model holds now as the next output sample, at `time`.
+    fn record(&mut self, time: f64) {
+        self.trace.time.push(time);
+        for (c, ch) in self.channels.iter().enumerate() {
+            self.trace.values[c].push(self.sys.model.signal(ch.slot));
+        }
+        self.oi += 1;
+    }
+
+    fn at_end(&self) -> bool {
+        self.t >= self.t_end - 1e-12 * self.t_end.abs().max(1.0)
+    }
+
+    /// Tells `progress` the fraction done every 1 % of the span; it may cancel.
+    fn report_progress(&mut self, progress: &mut dyn FnMut(f64) -> bool) -> Result<(), Error> {
+        let span = self.t_end - self.t_start;
+        if self.t - self.last_report > 0.01 * span {
+            self.last_report = self.t;
+            if !progress((self.t - self.t_start) / span) {
+                return Err(SimError::Cancelled { t: self.t }.into());
+            }
+        }
+        Ok(())
+    }
+
+    /// Where the next step must end: the end of the run, the next breakpoint, the next
+    /// sample hit, and (for fixed-step solvers) the next output time.
+    fn next_stop(&mut self) -> f64 {
+        while self.bi < self.breaks.len() && self.breaks[self.bi] <= self.t + 1e-12 {
+            self.bi += 1;
+        }
+        let mut target = self.t_end;
+        if self.oi < self.out_times.len() && !self.interpolate {
+            target = target.min(self.out_times[self.oi]);
+        }
+        if self.bi < self.breaks.len() {
+            target = target.min(self.breaks[self.bi]);
+        }
+        for r in 0..self.rates.len() {
+            target = target.min(self.next_hit[r] as f64 * self.rates[r]);
+        }
+        target
+    }
+
+    /// One accepted step of the solver towards `target`; the segment keeps its start.
+    fn step(&mut self, target: f64) -> Result<(), Error> {
+        self.seg.t0 = self.t;
+        self.seg.x0.copy_from_slice(&self.x);
+        self.t = if self.x.is_empty() {
+            target
+        } else {
+            self.stepper
+                .step(&mut self.sys, self.t, &mut self.x, target)
+                .map_err(|e| name_state(e, self.sys.model))?
+        };
+        self.stats.steps += 1;
+        Ok(())
+    }
+
+    /// The event functions at the step's end into `g1`; true when one changed sign.
+    fn crossed(&mut self) -> Result<bool, Error> {
+        if self.g0.is_empty() {
+            return Ok(false);
+        }
+        self.sys.outputs_at(self.t, &self.x)?;
+        self.sys.model.zero_crossings(self.t, &self.x, &mut self.g1);
+        Ok(sign_changed(&self.g0, &self.g1))
+    }
+
+    /// Completes the segment with the step's end and the slopes at both ends (the one
+    /// at the start only when it is not known already).
+    fn end_slopes(&mut self) -> Result<(), Error> {
+        if !self.f_valid {
+            self.sys.rhs(self.seg.t0, &self.seg.x0, &mut self.seg.f0)?;
+        }
+        self.sys.rhs(self.t, &self.x, &mut self.seg.f1)?;
+        self.seg.t1 = self.t;
+        self.seg.x1.copy_from_slice(&self.x);
+        Ok(())
+    }
+
+    /// Bisection on the interpolated states for the earliest sign change in the step:
+    /// the event time. Stops the run when events keep firing at once (chattering).
+    fn locate_crossing(&mut self) -> Result<f64, Error> {
+        let (mut a, mut b) = (self.seg.t0, self.seg.t1);
+        for _ in 0..60 {
+            let m = 0.5 * (a + b);
+            self.seg.at(m, &mut self.xm);
+            self.sys.outputs_at(m, &self.xm)?;
+            self.sys.model.zero_crossings(m, &self.xm, &mut self.gm);
+            if sign_changed(&self.g0, &self.gm) {
+                b = m;
+            } else {
+                a = m;
+            }
+            if b - a <= 1e-12 * b.abs().max(1e-3) {
+                break;
+            }
+        }
+        let t_event = b;
+        if t_event - self.seg.t0 <= STALLED_EVENT_SPAN * t_event.abs().max(1e-3) {
+            self.stalled_events += 1;
+            if self.stalled_events > MAX_STALLED_EVENTS {
+                return Err(chattering(self.sys.model, &self.g0, &self.g1, t_event).into());
+            }
+        } else {
+            self.stalled_events = 0;
+        }
+        Ok(t_event)
+    }
+
+    /// Records the output times inside the step up to `until` from the segment.
+    fn record_interpolated(&mut self, until: f64) -> Result<(), Error> {
+        while self.oi < self.out_times.len()
+            && self.out_times[self.oi] <= until
+            && self.out_times[self.oi] > self.seg.t0
+        {
+            let to = self.out_times[self.oi];
+            self.seg.at(to, &mut self.xm);
+            self.sys.outputs_at(to, &self.xm)?;
+            self.record(to);
+        }
+        Ok(())
+    }
+
+    /// Moves the run back to the event at `t_event` and lets each block whose event
+    /// function changed sign handle it; the solver restarts from there.
+    fn apply_crossing(&mut self, t_event: f64) -> Result<(), Error> {
+        self.seg.at(t_event, &mut self.x);
+        self.t = t_event;
+        self.sys.outputs_at(self.t, &self.x)?;
+        self.sys.model.zero_crossings(self.t, &self.x, &mut self.gm);
+        for k in 0..self.g0.len() {
+            if (self.g0[k] < 0.0) != (self.gm[k] < 0.0) {
+                self.sys.model.handle_crossing(k, self.t, &mut self.x);
+            }
+        }
+        self.stepper.reset();
+        self.stats.events += 1;
+        self.sys.outputs_at(self.t, &self.x)?;
+        self.f_valid = false;
+        Ok(())
+    }
+
+    /// Without an event the step's end is the next step's start, and so is its slope
+    /// (known when the segment was completed).
+    fn carry_end_slope(&mut self) {
+        std::mem::swap(&mut self.seg.f0, &mut self.seg.f1);
+        self.f_valid = self.interpolate;
+    }
+
+    /// Tells the blocks that run once per accepted step that a step was accepted.
+    fn step_accepted(&mut self) -> Result<(), Error> {
+        self.sys.outputs_at(self.t, &self.x)?;
+        self.sys.model.step_accepted(self.t, &mut self.x);
+        self.f_valid = false;
+        self.g1_is_now = false;
+        Ok(())
+    }
+
+    fn finish(mut self) -> Trace {
+        self.stats.rhs_evals = self.sys.rhs_evals;
+        self.trace.stats = self.stats;
+        self.trace.final_state = self.x;
+        self.trace
+    }
+}
+
+/// Whether an event function differs in sign between `a` and `b`.
+fn sign_changed(a: &[f64], b: &[f64]) -> bool {
+    a.iter().zip(b).any(|(a, b)| (*a < 0.0) != (*b < 0.0))
 }
 
 /// The most output samples a run records (8 bytes each per channel).
