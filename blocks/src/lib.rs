@@ -17,6 +17,9 @@ pub mod sources;
 #[cfg(test)]
 pub(crate) mod testkit;
 
+#[cfg(test)]
+mod catalog_tests;
+
 /// The registry of every block kind in the library, in palette order.
 pub fn registry() -> Registry {
     let mut r = Registry::new();

@@ -9,7 +9,7 @@ use crate::ports::Interfaces;
 use egui::Ui;
 use indexmap::IndexMap;
 use servoscope_engine::diagram::{ParamValue, Parameter};
-use servoscope_engine::Registry;
+use servoscope_engine::{ParamUse, Registry};
 
 /// The inspector's state: the text of the field being typed into.
 #[derive(Debug, Default)]
@@ -219,17 +219,13 @@ impl Inspector {
         } else if let Some(e) = compile_error.filter(|e| e.contains(&format!("'{name}'"))) {
             ui.colored_label(egui::Color32::from_rgb(255, 90, 90), e);
         }
-        let defaults: IndexMap<String, ParamValue> =
-            match registry.describe(&block.kind, &IndexMap::new()) {
-                Some(Ok((_, uses))) => uses.into_iter().map(|u| (u.name, u.default)).collect(),
-                _ => IndexMap::new(),
-            };
-        let mut names: Vec<String> = defaults.keys().cloned().collect();
+        let declared = declared_params(registry, &block.kind, &block.params);
+        let mut names: Vec<String> = declared.keys().cloned().collect();
         names.extend(
             block
                 .params
                 .keys()
-                .filter(|k| !defaults.contains_key(*k))
+                .filter(|k| !declared.contains_key(*k))
                 .cloned(),
         );
         ui.strong("Parameters");
@@ -237,9 +233,13 @@ impl Inspector {
             .num_columns(3)
             .show(ui, |ui| {
                 for p in &names {
-                    let label = ui.label(p).id;
+                    let decl = declared.get(p);
+                    let label = match decl {
+                        Some(d) => ui.label(p).on_hover_text(&d.description).id,
+                        None => ui.label(p).id,
+                    };
                     let current = block.params.get(p).map(value_text).unwrap_or_default();
-                    let hint = defaults.get(p).map(value_text).unwrap_or_default();
+                    let hint = decl.map(|d| value_text(&d.default)).unwrap_or_default();
                     let key = format!("{name}.{p}");
                     if let Some(text) = self.field(ui, label, &key, current, &hint) {
                         let v = parse_value(&text);
@@ -247,13 +247,9 @@ impl Inspector {
                             edit::set_block_param(d, name, p, v)
                         });
                     }
-                    match (
-                        defaults.contains_key(p),
-                        unit_of(doc.diagram(), block.params.get(p)),
-                    ) {
-                        (false, _) => ui.small("not read by this kind"),
-                        (true, Some(u)) => ui.small(u),
-                        (true, None) => ui.small(""),
+                    match decl {
+                        None => ui.small("not read by this kind"),
+                        Some(d) => ui.small(&d.unit).on_hover_text(&d.description),
                     };
                     ui.end_row();
                 }
@@ -429,11 +425,22 @@ fn sources(
     out
 }
 
-/// The unit of a block parameter that names a model parameter.
-fn unit_of(d: &servoscope_engine::Diagram, v: Option<&ParamValue>) -> Option<String> {
-    let ParamValue::Text(t) = v? else { return None };
-    let p = d.parameters.get(t.trim())?;
-    (!p.unit.is_empty()).then(|| p.unit.clone())
+/// The parameters a kind declares (unit, default, meaning), read with the block's own
+/// values where they build (so a `quantity` parameter sets the units of the others),
+/// else with the defaults.
+fn declared_params(
+    registry: &Registry,
+    kind: &str,
+    values: &IndexMap<String, ParamValue>,
+) -> IndexMap<String, ParamUse> {
+    let uses = match registry.describe(kind, values) {
+        Some(Ok((_, uses))) => uses,
+        _ => match registry.describe(kind, &IndexMap::new()) {
+            Some(Ok((_, uses))) => uses,
+            _ => Vec::new(),
+        },
+    };
+    uses.into_iter().map(|u| (u.name.clone(), u)).collect()
 }
 
 /// ±20 % around the current value (in its unit).

@@ -4,14 +4,31 @@
 
 use crate::units::Quantity;
 
-/// One typed port of a block.
+/// One typed port of a block: its name, quantity (which gives its SI unit) and meaning.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Port {
     pub name: String,
     pub quantity: Quantity,
+    pub description: String,
     /// Inputs only: the block's outputs depend on this input at the same instant
     /// (direct feedthrough). Such inputs order the evaluation and form algebraic loops.
     pub direct: bool,
+}
+
+impl Port {
+    fn new(
+        name: impl Into<String>,
+        quantity: Quantity,
+        description: impl Into<String>,
+        direct: bool,
+    ) -> Self {
+        Port {
+            name: name.into(),
+            quantity,
+            description: description.into(),
+            direct,
+        }
+    }
 }
 
 /// One continuous state, with the quantity that scales its tolerance.
@@ -69,29 +86,35 @@ impl BlockSpec {
         }
     }
     /// An input with direct feedthrough to the outputs.
-    pub fn input(mut self, name: impl Into<String>, quantity: Quantity) -> Self {
-        self.inputs.push(Port {
-            name: name.into(),
-            quantity,
-            direct: true,
-        });
+    pub fn input(
+        mut self,
+        name: impl Into<String>,
+        quantity: Quantity,
+        description: impl Into<String>,
+    ) -> Self {
+        self.inputs
+            .push(Port::new(name, quantity, description, true));
         self
     }
     /// An input that only enters derivatives or discrete updates (no feedthrough).
-    pub fn input_lagged(mut self, name: impl Into<String>, quantity: Quantity) -> Self {
-        self.inputs.push(Port {
-            name: name.into(),
-            quantity,
-            direct: false,
-        });
+    pub fn input_lagged(
+        mut self,
+        name: impl Into<String>,
+        quantity: Quantity,
+        description: impl Into<String>,
+    ) -> Self {
+        self.inputs
+            .push(Port::new(name, quantity, description, false));
         self
     }
-    pub fn output(mut self, name: impl Into<String>, quantity: Quantity) -> Self {
-        self.outputs.push(Port {
-            name: name.into(),
-            quantity,
-            direct: false,
-        });
+    pub fn output(
+        mut self,
+        name: impl Into<String>,
+        quantity: Quantity,
+        description: impl Into<String>,
+    ) -> Self {
+        self.outputs
+            .push(Port::new(name, quantity, description, false));
         self
     }
     pub fn state(mut self, name: impl Into<String>, quantity: Quantity) -> Self {

@@ -32,13 +32,13 @@ pub mod units;
 #[cfg(test)]
 mod tests;
 
-pub use block::{Block, BlockSpec, Built, Io, SampleTime};
+pub use block::{Block, BlockSpec, Built, Io, Port, SampleTime};
 pub use compile::{compile, Source};
 pub use compiled::Compiled;
 pub use diagram::{BlockDef, Diagram, ParamValue, Parameter, Wire};
 pub use error::{Error, Result, SimError};
 pub use model::Model;
-pub use params::{ParamError, ParamResult, Params};
+pub use params::{ParamError, ParamResult, ParamUse, Params};
 pub use registry::{BlockKind, Registry};
 pub use simulate::{simulate, Inputs, RunSpec, Series};
 pub use trace::Trace;

@@ -6,12 +6,15 @@ use crate::expr::{eval, Scope};
 use indexmap::IndexMap;
 use std::cell::RefCell;
 
-/// A parameter a builder asked for, with its default (the palette and the inspector
-/// list these).
+/// A parameter a builder declared as it read it: name, default, SI unit and meaning
+/// (the palette, the inspector and `servoscope blocks` list these). Numbers carry a
+/// unit (`"1"` when dimensionless); text and choices carry none (`""`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ParamUse {
     pub name: String,
     pub default: ParamValue,
+    pub unit: String,
+    pub description: String,
 }
 
 /// Parameters of one block instance.
@@ -54,16 +57,29 @@ impl<'a> Params<'a> {
         }
     }
 
-    fn mark(&self, name: &str, default: ParamValue) {
+    fn mark(&self, name: &str, default: ParamValue, unit: &str, description: &str) {
         self.used.borrow_mut().push(ParamUse {
             name: name.into(),
             default,
+            unit: unit.into(),
+            description: description.into(),
         });
     }
 
-    /// A number; an expression string is evaluated against the model parameters.
-    pub fn number(&self, name: &str, default: f64) -> ParamResult<f64> {
-        self.mark(name, ParamValue::Number(default));
+    /// A number in `unit` (SI); an expression string is evaluated against the model
+    /// parameters.
+    pub fn number(
+        &self,
+        name: &str,
+        default: f64,
+        unit: &str,
+        description: &str,
+    ) -> ParamResult<f64> {
+        self.mark(name, ParamValue::Number(default), unit, description);
+        self.read_number(name, default)
+    }
+
+    fn read_number(&self, name: &str, default: f64) -> ParamResult<f64> {
         let v = match self.values.get(name) {
             None => default,
             Some(ParamValue::Number(v)) => *v,
@@ -79,8 +95,15 @@ impl<'a> Params<'a> {
     }
 
     /// A number inside `[lo, hi]`.
-    pub fn number_in(&self, name: &str, default: f64, lo: f64, hi: f64) -> ParamResult<f64> {
-        let v = self.number(name, default)?;
+    pub fn number_in(
+        &self,
+        name: &str,
+        default: f64,
+        (lo, hi): (f64, f64),
+        unit: &str,
+        description: &str,
+    ) -> ParamResult<f64> {
+        let v = self.number(name, default, unit, description)?;
         if v < lo || v > hi {
             return Err(ParamError::new(
                 name,
@@ -91,8 +114,14 @@ impl<'a> Params<'a> {
     }
 
     /// A strictly positive number (areas, volumes, masses, time constants).
-    pub fn positive(&self, name: &str, default: f64) -> ParamResult<f64> {
-        let v = self.number(name, default)?;
+    pub fn positive(
+        &self,
+        name: &str,
+        default: f64,
+        unit: &str,
+        description: &str,
+    ) -> ParamResult<f64> {
+        let v = self.number(name, default, unit, description)?;
         if v <= 0.0 {
             return Err(ParamError::new(name, format!("must be > 0, got {v}")));
         }
@@ -100,17 +129,29 @@ impl<'a> Params<'a> {
     }
 
     /// A number >= 0 (damping, leakage coefficients, friction forces).
-    pub fn non_negative(&self, name: &str, default: f64) -> ParamResult<f64> {
-        let v = self.number(name, default)?;
+    pub fn non_negative(
+        &self,
+        name: &str,
+        default: f64,
+        unit: &str,
+        description: &str,
+    ) -> ParamResult<f64> {
+        let v = self.number(name, default, unit, description)?;
         if v < 0.0 {
             return Err(ParamError::new(name, format!("must be >= 0, got {v}")));
         }
         Ok(v)
     }
 
-    /// A whole number >= `min`.
-    pub fn count(&self, name: &str, default: usize, min: usize) -> ParamResult<usize> {
-        let v = self.number(name, default as f64)?;
+    /// A whole number >= `min` (dimensionless).
+    pub fn count(
+        &self,
+        name: &str,
+        default: usize,
+        min: usize,
+        description: &str,
+    ) -> ParamResult<usize> {
+        let v = self.number(name, default as f64, "1", description)?;
         if v.fract() != 0.0 || v < min as f64 {
             return Err(ParamError::new(
                 name,
@@ -121,8 +162,14 @@ impl<'a> Params<'a> {
     }
 
     /// A list of numbers (each entry may also be given as one expression string `"[..]"`).
-    pub fn list(&self, name: &str, default: &[f64]) -> ParamResult<Vec<f64>> {
-        self.mark(name, ParamValue::List(default.to_vec()));
+    pub fn list(
+        &self,
+        name: &str,
+        default: &[f64],
+        unit: &str,
+        description: &str,
+    ) -> ParamResult<Vec<f64>> {
+        self.mark(name, ParamValue::List(default.to_vec()), unit, description);
         match self.values.get(name) {
             None => Ok(default.to_vec()),
             Some(ParamValue::List(v)) => Ok(v.clone()),
@@ -142,8 +189,14 @@ impl<'a> Params<'a> {
     }
 
     /// A table (rows of numbers), for 2-D lookup tables.
-    pub fn table(&self, name: &str, default: &[Vec<f64>]) -> ParamResult<Vec<Vec<f64>>> {
-        self.mark(name, ParamValue::Table(default.to_vec()));
+    pub fn table(
+        &self,
+        name: &str,
+        default: &[Vec<f64>],
+        unit: &str,
+        description: &str,
+    ) -> ParamResult<Vec<Vec<f64>>> {
+        self.mark(name, ParamValue::Table(default.to_vec()), unit, description);
         match self.values.get(name) {
             None => Ok(default.to_vec()),
             Some(ParamValue::Table(v)) => Ok(v.clone()),
@@ -153,8 +206,8 @@ impl<'a> Params<'a> {
     }
 
     /// A text value (mode names, column names, file paths).
-    pub fn text(&self, name: &str, default: &str) -> ParamResult<String> {
-        self.mark(name, ParamValue::Text(default.into()));
+    pub fn text(&self, name: &str, default: &str, description: &str) -> ParamResult<String> {
+        self.mark(name, ParamValue::Text(default.into()), "", description);
         match self.values.get(name) {
             None => Ok(default.into()),
             Some(ParamValue::Text(t)) => Ok(t.clone()),
@@ -163,8 +216,14 @@ impl<'a> Params<'a> {
     }
 
     /// One of a fixed set of words.
-    pub fn choice(&self, name: &str, default: &str, allowed: &[&str]) -> ParamResult<String> {
-        let v = self.text(name, default)?;
+    pub fn choice(
+        &self,
+        name: &str,
+        default: &str,
+        allowed: &[&str],
+        description: &str,
+    ) -> ParamResult<String> {
+        let v = self.text(name, default, description)?;
         if !allowed.contains(&v.as_str()) {
             return Err(ParamError::new(
                 name,
@@ -179,8 +238,9 @@ impl<'a> Params<'a> {
     }
 
     /// A flag given as 0/1 (or an expression).
-    pub fn flag(&self, name: &str, default: bool) -> ParamResult<bool> {
-        Ok(self.number(name, if default { 1.0 } else { 0.0 })? != 0.0)
+    pub fn flag(&self, name: &str, default: bool, description: &str) -> ParamResult<bool> {
+        let default = if default { 1.0 } else { 0.0 };
+        Ok(self.number(name, default, "0/1", description)? != 0.0)
     }
 
     /// Whether the diagram gives this parameter (for optional features).

@@ -19,10 +19,10 @@ impl Block for Constant {
     }
 }
 fn constant(p: &Params) -> ParamResult<Built> {
-    let q = crate::units::Quantity::from_name(&p.text("quantity", "signal")?).unwrap();
+    let q = crate::units::Quantity::from_name(&p.text("quantity", "signal", "")?).unwrap();
     Ok(Built::new(
-        BlockSpec::new().output("y", q),
-        Constant(p.number("value", 0.0)?),
+        BlockSpec::new().output("y", q, ""),
+        Constant(p.number("value", 0.0, "1", "")?),
     ))
 }
 
@@ -34,8 +34,10 @@ impl Block for Gain {
 }
 fn gain(p: &Params) -> ParamResult<Built> {
     Ok(Built::new(
-        BlockSpec::new().input("u", Signal).output("y", Signal),
-        Gain(p.number("k", 1.0)?),
+        BlockSpec::new()
+            .input("u", Signal, "")
+            .output("y", Signal, ""),
+        Gain(p.number("k", 1.0, "1", "")?),
     ))
 }
 
@@ -48,9 +50,9 @@ impl Block for Sub {
 fn sub(_: &Params) -> ParamResult<Built> {
     Ok(Built::new(
         BlockSpec::new()
-            .input("a", Signal)
-            .input("b", Signal)
-            .output("y", Signal),
+            .input("a", Signal, "")
+            .input("b", Signal, "")
+            .output("y", Signal, ""),
         Sub,
     ))
 }
@@ -68,8 +70,8 @@ impl Block for Integrator {
 fn integrator(_: &Params) -> ParamResult<Built> {
     Ok(Built::new(
         BlockSpec::new()
-            .input_lagged("u", Signal)
-            .output("y", Signal)
+            .input_lagged("u", Signal, "")
+            .output("y", Signal, "")
             .state("x", Signal),
         Integrator,
     ))
@@ -86,10 +88,10 @@ impl Block for Orifice {
 fn orifice(p: &Params) -> ParamResult<Built> {
     Ok(Built::new(
         BlockSpec::new()
-            .input("p1", Pressure)
-            .input("p2", Pressure)
-            .output("q", Flow),
-        Orifice(p.positive("area", 1e-6)?),
+            .input("p1", Pressure, "")
+            .input("p2", Pressure, "")
+            .output("q", Flow, ""),
+        Orifice(p.positive("area", 1e-6, "m^2", "")?),
     ))
 }
 
@@ -104,9 +106,9 @@ impl Block for Node {
 fn node(_: &Params) -> ParamResult<Built> {
     Ok(Built::new(
         BlockSpec::new()
-            .input("q_in", Flow)
-            .input("q_out", Flow)
-            .output("p", Pressure)
+            .input("q_in", Flow, "")
+            .input("q_out", Flow, "")
+            .output("p", Pressure, "")
             .constraint(),
         Node,
     ))
@@ -143,13 +145,13 @@ impl Block for StopMass {
 }
 fn stop_mass(p: &Params) -> ParamResult<Built> {
     let b = StopMass {
-        force: p.number("force", 1.0)?,
-        x_max: p.number("x_max", 1.0)?,
-        hold: p.number("hold", 1.0)? != 0.0,
+        force: p.number("force", 1.0, "1", "")?,
+        x_max: p.number("x_max", 1.0, "1", "")?,
+        hold: p.number("hold", 1.0, "1", "")? != 0.0,
     };
     Ok(Built::new(
         BlockSpec::new()
-            .output("x", Position)
+            .output("x", Position, "")
             .state("x", Position)
             .state("v", Velocity)
             .discrete_states(1)
@@ -193,12 +195,12 @@ impl Block for DiscreteP {
 }
 fn discrete_p(p: &Params) -> ParamResult<Built> {
     let spec = BlockSpec::new()
-        .input("r", Signal)
-        .input("y", Signal)
-        .output("u", Signal)
+        .input("r", Signal, "")
+        .input("y", Signal, "")
+        .output("u", Signal, "")
         .discrete_states(1)
-        .sampled(p.positive("period", 1e-3)?);
-    Ok(Built::new(spec, DiscreteP(p.number("kp", 1.0)?)))
+        .sampled(p.positive("period", 1e-3, "s", "")?);
+    Ok(Built::new(spec, DiscreteP(p.number("kp", 1.0, "1", "")?)))
 }
 
 /// y = the largest input of the accepted steps so far (from 0), updated every step.
@@ -213,8 +215,8 @@ impl Block for RunningMax {
 }
 fn running_max(_: &Params) -> ParamResult<Built> {
     let spec = BlockSpec::new()
-        .input_lagged("u", Signal)
-        .output("y", Signal)
+        .input_lagged("u", Signal, "")
+        .output("y", Signal, "")
         .discrete_states(1)
         .every_step();
     Ok(Built::new(spec, RunningMax))
@@ -530,14 +532,14 @@ fn relay_with_hysteresis_switches_at_its_thresholds() {
         summary: "",
         build: |p| {
             let r = Relay {
-                on: p.number("on", 0.3)?,
-                off: p.number("off", 0.1)?,
+                on: p.number("on", 0.3, "1", "")?,
+                off: p.number("off", 0.1, "1", "")?,
                 switches: LOG.get().unwrap().clone(),
             };
             Ok(Built::new(
                 BlockSpec::new()
-                    .input("u", Signal)
-                    .output("y", Signal)
+                    .input("u", Signal, "")
+                    .output("y", Signal, "")
                     .discrete_states(1)
                     .zero_crossings(1),
                 r,

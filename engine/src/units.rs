@@ -113,6 +113,18 @@ impl Quantity {
         }
     }
 
+    /// The quantity of this one's time derivative, where the library has one (the rate
+    /// of a position is a velocity, of an angle an angular speed, of a volume a flow).
+    pub fn rate(self) -> Option<Quantity> {
+        match self {
+            Quantity::Position => Some(Quantity::Velocity),
+            Quantity::Velocity => Some(Quantity::Acceleration),
+            Quantity::Angle => Some(Quantity::AngularSpeed),
+            Quantity::Volume => Some(Quantity::Flow),
+            _ => None,
+        }
+    }
+
     pub fn from_name(name: &str) -> Option<Quantity> {
         Quantity::ALL.into_iter().find(|q| q.name() == name)
     }

@@ -1,12 +1,11 @@
 //! Linear dynamic blocks.
 
-use crate::signal::common::{in_out, limits, quantity};
+use crate::signal::common::{in_out, limits, quantity, ratio_unit};
 use servoscope_engine::{Block, BlockSpec, Built, Io, ParamError, ParamResult, Params, Quantity};
 use std::f64::consts::TAU;
 
 /// First-order lag: `tau dy/dt = gain u - y`, `y(0) = x0`. One state (the output).
-/// Input `u` [`quantity`] (lagged), output `y` [`out`]. Params: `tau` = 1 s (> 0),
-/// `gain` = 1, `x0` = 0. (effects.md `sensor_lag` is this block with tau = tau_s.)
+/// (effects.md `sensor_lag` is this block with tau = tau_s.)
 pub struct FirstOrderLag {
     tau: f64,
     gain: f64,
@@ -21,19 +20,20 @@ impl Block for FirstOrderLag {
         y[0] = io.x[0];
     }
     fn derivatives(&self, io: &Io, dx: &mut [f64]) {
-        dx[0] = (self.gain * io.u[0] - io.x[0]) / self.tau;
+        let (u, y) = (io.u[0], io.x[0]);
+        dx[0] = (self.gain * u - y) / self.tau;
     }
 }
 
 pub fn build_first_order_lag(p: &Params) -> ParamResult<Built> {
-    let tau = p.positive("tau", 1.0)?;
-    let gain = p.number("gain", 1.0)?;
-    let x0 = p.number("x0", 0.0)?;
     let (q, out) = in_out(p, "signal")?;
+    let tau = p.positive("tau", 1.0, "s", "time constant")?;
+    let gain = p.number("gain", 1.0, &ratio_unit(out, q), "static gain")?;
+    let x0 = p.number("x0", 0.0, out.si_unit(), "initial output")?;
     Ok(Built::new(
         BlockSpec::new()
-            .input_lagged("u", q)
-            .output("y", out)
+            .input_lagged("u", q, "input")
+            .output("y", out, "lagged output")
             .state("y", out),
         FirstOrderLag { tau, gain, x0 },
     ))
@@ -48,8 +48,9 @@ pub fn build_first_order_lag(p: &Params) -> ParamResult<Built> {
 /// state is held, and at the located rising crossing of `reset` through 0.5 it is set to
 /// `x0` (event function `g = reset - 0.5`).
 ///
-/// Inputs `u` [`quantity`] (lagged), `reset` (lagged, optional); output `y` [`out`].
-/// Params: `x0` = 0, `lower`/`upper` = unlimited, `reset_input` = 0.
+/// The input must be the rate of the output (`quantity` = the rate of `out`: velocity
+/// for a position, angular speed for an angle, flow for a volume), or either of them a
+/// plain signal: integrating a torque into an angular speed is refused.
 pub struct Integrator {
     x0: f64,
     lower: f64,
@@ -65,8 +66,7 @@ impl Block for Integrator {
         y[0] = io.x[0].clamp(self.lower, self.upper);
     }
     fn derivatives(&self, io: &Io, dx: &mut [f64]) {
-        let u = io.u[0];
-        let x = io.x[0];
+        let (u, x) = (io.u[0], io.x[0]);
         dx[0] = if (self.reset && io.u[1] > 0.5)
             || (x >= self.upper && u > 0.0)
             || (x <= self.lower && u < 0.0)
@@ -89,24 +89,44 @@ impl Block for Integrator {
 }
 
 pub fn build_integrator(p: &Params) -> ParamResult<Built> {
-    let x0 = p.number("x0", 0.0)?;
-    let (lower, upper) = limits(p, "lower", "upper")?;
+    let (q, out) = in_out(p, "signal")?;
+    if q != Quantity::Signal && out != Quantity::Signal && out.rate() != Some(q) {
+        let right = match out.rate() {
+            Some(r) => format!("the rate of {} is {}", out.name(), r.name()),
+            None => format!("{} has no rate quantity here", out.name()),
+        };
+        return Err(ParamError::new(
+            "quantity",
+            format!(
+                "integrating {} does not give {}: {right} (use \"signal\" for an untyped rate)",
+                q.name(),
+                out.name()
+            ),
+        ));
+    }
+    let x0 = p.number("x0", 0.0, out.si_unit(), "initial output")?;
+    let (lower, upper) = limits(
+        p,
+        ("lower", "lower limit of the state (default: none)"),
+        ("upper", "upper limit of the state (default: none)"),
+        out.si_unit(),
+    )?;
     if x0 < lower || x0 > upper {
         return Err(ParamError::new(
             "x0",
             format!("must be inside [lower, upper] = [{lower}, {upper}], got {x0}"),
         ));
     }
-    let reset = p.flag("reset_input", false)?;
-    let (q, out) = in_out(p, "signal")?;
-    let mut spec = BlockSpec::new().input_lagged("u", q);
+    let reset = p.flag("reset_input", false, "adds the input reset")?;
+    let mut spec = BlockSpec::new().input_lagged("u", q, "rate of the output");
     if reset {
+        let about = "held while > 0.5; its rise through 0.5 resets the state to x0";
         spec = spec
-            .input_lagged("reset", Quantity::Signal)
+            .input_lagged("reset", Quantity::Signal, about)
             .zero_crossings(1);
     }
     Ok(Built::new(
-        spec.output("y", out).state("y", out),
+        spec.output("y", out, "the integral").state("y", out),
         Integrator {
             x0,
             lower,
@@ -239,11 +259,11 @@ fn siso_or_err(num: &[f64], den: &[f64]) -> ParamResult<Siso> {
 
 fn siso_built(siso: Siso, q: Quantity, out: Quantity, label: &str) -> Built {
     let mut spec = if siso.direct() {
-        BlockSpec::new().input("u", q)
+        BlockSpec::new().input("u", q, "input")
     } else {
-        BlockSpec::new().input_lagged("u", q)
+        BlockSpec::new().input_lagged("u", q, "input")
     };
-    spec = spec.output("y", out);
+    spec = spec.output("y", out, "filtered output");
     for k in 0..siso.order() {
         spec = spec.state(format!("{label}{k}"), q);
     }
@@ -253,8 +273,7 @@ fn siso_built(siso: Siso, q: Quantity, out: Quantity, label: &str) -> Built {
 /// Transfer function `y(s)/u(s) = num(s)/den(s)` (coefficients highest power first;
 /// proper: deg num <= deg den). Strictly proper: the input is lagged; biproper: direct.
 /// States (zero initial) of the scaled controllable canonical form of [`Siso`], declared
-/// with the input quantity. Input `u` [`quantity`], output `y` [`out`].
-/// Params: `num` = [1], `den` = [1, 1].
+/// with the input quantity.
 pub struct TransferFunction {
     siso: Siso,
 }
@@ -269,75 +288,104 @@ impl Block for TransferFunction {
 }
 
 pub fn build_transfer_function(p: &Params) -> ParamResult<Built> {
-    let num = p.list("num", &[1.0])?;
-    let den = p.list("den", &[1.0, 1.0])?;
+    let num = p.list(
+        "num",
+        &[1.0],
+        "s^k",
+        "numerator coefficients, highest power first",
+    )?;
+    let den = p.list(
+        "den",
+        &[1.0, 1.0],
+        "s^k",
+        "denominator coefficients, highest power first",
+    )?;
     let (q, out) = in_out(p, "signal")?;
     Ok(siso_built(siso_or_err(&num, &den)?, q, out, "x"))
 }
 
 /// Second-order system `gain wn^2 / (s^2 + 2 zeta wn s + wn^2)` (spool, coil-spool
-/// presets of the Alaydi paper). Input `u` [`quantity`] (lagged), output `y` [`out`].
-/// Params: `gain` = 1, `wn` = 2 pi 25 rad/s (> 0), `zeta` = 0.7 (>= 0).
+/// presets of the Alaydi paper).
 pub fn build_second_order(p: &Params) -> ParamResult<Built> {
-    let gain = p.number("gain", 1.0)?;
-    let wn = p.positive("wn", TAU * 25.0)?;
-    let zeta = p.non_negative("zeta", 0.7)?;
     let (q, out) = in_out(p, "signal")?;
+    let gain = p.number("gain", 1.0, &ratio_unit(out, q), "static gain")?;
+    let wn = p.positive("wn", TAU * 25.0, "rad/s", "natural frequency")?;
+    let zeta = p.non_negative("zeta", 0.7, "1", "damping ratio")?;
     let siso = siso_or_err(&[gain * wn * wn], &[1.0, 2.0 * zeta * wn, wn * wn])?;
     Ok(siso_built(siso, q, out, "x"))
 }
 
 /// Filtered derivative `y = s / (tf s + 1) u`: state `tf dx/dt = u - x`,
-/// `y = (u - x) / tf` (direct input). Input `u` [`quantity`], output `y` [`out`, default
-/// quantity; set it, e.g. position -> velocity]. Params: `tf` = 1e-3 s (> 0).
+/// `y = (u - x) / tf` (direct input). Set `out` to the rate's quantity (position ->
+/// velocity).
 pub struct FilteredDerivative {
     tf: f64,
 }
 
 impl Block for FilteredDerivative {
     fn outputs(&self, io: &Io, y: &mut [f64]) {
-        y[0] = (io.u[0] - io.x[0]) / self.tf;
+        let (u, filter) = (io.u[0], io.x[0]);
+        y[0] = (u - filter) / self.tf;
     }
     fn derivatives(&self, io: &Io, dx: &mut [f64]) {
-        dx[0] = (io.u[0] - io.x[0]) / self.tf;
+        let (u, filter) = (io.u[0], io.x[0]);
+        dx[0] = (u - filter) / self.tf;
     }
 }
 
 pub fn build_derivative(p: &Params) -> ParamResult<Built> {
-    let tf = p.positive("tf", 1e-3)?;
+    let tf = p.positive("tf", 1e-3, "s", "filter time constant")?;
     let (q, out) = in_out(p, "signal")?;
     Ok(Built::new(
         BlockSpec::new()
-            .input("u", q)
-            .output("y", out)
+            .input("u", q, "input")
+            .output("y", out, "filtered rate of the input")
             .state("filter", q),
         FilteredDerivative { tf },
     ))
 }
 
-/// Lead-lag `y = gain (t_lead s + 1) / (t_lag s + 1) u`, via [`Siso`]. Input `u`
-/// [`quantity`] (direct unless t_lead = 0), output `y` [`out`]. Params: `gain` = 1,
-/// `t_lead` = 0.01 s (>= 0), `t_lag` = 0.001 s (> 0).
+/// Lead-lag `y = gain (t_lead s + 1) / (t_lag s + 1) u`, via [`Siso`] (the input is
+/// direct unless t_lead = 0).
 pub type LeadLag = TransferFunction;
 
 pub fn build_lead_lag(p: &Params) -> ParamResult<Built> {
-    let gain = p.number("gain", 1.0)?;
-    let t_lead = p.non_negative("t_lead", 0.01)?;
-    let t_lag = p.positive("t_lag", 0.001)?;
     let (q, out) = in_out(p, "signal")?;
+    let gain = p.number("gain", 1.0, &ratio_unit(out, q), "static gain")?;
+    let t_lead = p.non_negative("t_lead", 0.01, "s", "lead time constant")?;
+    let t_lag = p.positive("t_lag", 0.001, "s", "lag time constant")?;
     let siso = siso_or_err(&[gain * t_lead, gain], &[t_lag, 1.0])?;
+    Ok(siso_built(siso, q, out, "x"))
+}
+
+/// First-order high-pass `y = gain (s/wc) / (s/wc + 1) u` (Hopsan's SignalHP1Filter
+/// without its output clamp): passes changes, forgets a constant input with the time
+/// constant `1/wc`. Biproper (direct input).
+pub fn build_high_pass(p: &Params) -> ParamResult<Built> {
+    let (q, out) = in_out(p, "signal")?;
+    let gain = p.number("gain", 1.0, &ratio_unit(out, q), "high-frequency gain")?;
+    let wc = p.positive("wc", TAU * 1.0, "rad/s", "corner frequency")?;
+    let siso = siso_or_err(&[gain / wc, 0.0], &[1.0 / wc, 1.0])?;
     Ok(siso_built(siso, q, out, "x"))
 }
 
 /// Notch filter `(s^2 + 2 zeta_z w s + w^2) / (s^2 + 2 zeta_p w s + w^2)`, `w = 2 pi freq`:
 /// unit gain far from `freq`, gain `zeta_z / zeta_p` at it. Biproper (direct input).
-/// Input `u`, output `y` [`quantity`]. Params: `freq` = 50 Hz (> 0), `zeta_z` = 0
-/// (>= 0, depth), `zeta_p` = 0.5 (> 0, width).
 pub fn build_notch(p: &Params) -> ParamResult<Built> {
-    let f = p.positive("freq", 50.0)?;
-    let zz = p.non_negative("zeta_z", 0.0)?;
-    let zp = p.positive("zeta_p", 0.5)?;
-    let q = quantity(p, "quantity", "signal")?;
+    let f = p.positive("freq", 50.0, "Hz", "notch frequency")?;
+    let zz = p.non_negative(
+        "zeta_z",
+        0.0,
+        "1",
+        "zero damping (depth: gain zeta_z/zeta_p)",
+    )?;
+    let zp = p.positive("zeta_p", 0.5, "1", "pole damping (width)")?;
+    let q = quantity(
+        p,
+        "quantity",
+        "signal",
+        "quantity of the input and the output",
+    )?;
     let w = TAU * f;
     let siso = siso_or_err(&[1.0, 2.0 * zz * w, w * w], &[1.0, 2.0 * zp * w, w * w])?;
     Ok(siso_built(siso, q, q, "x"))
@@ -345,8 +393,8 @@ pub fn build_notch(p: &Params) -> ParamResult<Built> {
 
 /// State space `dx/dt = A x + B u`, `y = C x + D u`, `x(0) = x0`. With m inputs and p
 /// outputs the ports are `u` / `y` when single, else `u1..um` / `y1..yp`; input j is
-/// direct iff column j of D is non-zero. Inputs [`quantity`], outputs and states [`out`].
-/// Params: `A` = [[-1]], `B` = [[1]], `C` = [[1]], `D` = zeros (p x m), `x0` = zeros.
+/// direct iff column j of D is non-zero. Inputs have the quantity `quantity`, outputs
+/// and states `out`.
 pub struct StateSpace {
     n: usize,
     m: usize,
@@ -403,27 +451,30 @@ fn matrix(name: &str, t: &[Vec<f64>], rows: usize, cols: usize) -> ParamResult<V
 }
 
 pub fn build_state_space(p: &Params) -> ParamResult<Built> {
-    let a = p.table("A", &[vec![-1.0]])?;
+    let (q, out) = in_out(p, "signal")?;
+    let a = p.table("A", &[vec![-1.0]], "1/s", "state matrix (n x n)")?;
     let n = a.len();
     if n == 0 {
         return Err(ParamError::new("A", "needs at least one state"));
     }
     let a = matrix("A", &a, n, n)?;
-    let b = p.table("B", &[vec![1.0]])?;
+    let b_unit = format!("{}/s", ratio_unit(out, q));
+    let b = p.table("B", &[vec![1.0]], &b_unit, "input matrix (n x m)")?;
     let m = b.first().map_or(0, |r| r.len());
     if m == 0 {
         return Err(ParamError::new("B", "needs at least one input column"));
     }
     let b = matrix("B", &b, n, m)?;
-    let c = p.table("C", &[vec![1.0]])?;
+    let c = p.table("C", &[vec![1.0]], "1", "output matrix (p x n)")?;
     let pp = c.len();
     if pp == 0 {
         return Err(ParamError::new("C", "needs at least one output row"));
     }
     let c = matrix("C", &c, pp, n)?;
-    let d = p.table("D", &vec![vec![0.0; m]; pp])?;
+    let d_unit = ratio_unit(out, q);
+    let d = p.table("D", &vec![vec![0.0; m]; pp], &d_unit, "feedthrough (p x m)")?;
     let d = matrix("D", &d, pp, m)?;
-    let x0 = p.list("x0", &vec![0.0; n])?;
+    let x0 = p.list("x0", &vec![0.0; n], out.si_unit(), "initial state")?;
     if x0.len() != n {
         return Err(ParamError::new(
             "x0",
@@ -438,7 +489,6 @@ pub fn build_state_space(p: &Params) -> ParamResult<Built> {
     {
         return Err(ParamError::general("state-space matrices must be finite"));
     }
-    let (q, out) = in_out(p, "signal")?;
     let mut spec = BlockSpec::new();
     for j in 0..m {
         let name = if m == 1 {
@@ -448,9 +498,9 @@ pub fn build_state_space(p: &Params) -> ParamResult<Built> {
         };
         let direct = (0..pp).any(|i| d[i * m + j] != 0.0);
         spec = if direct {
-            spec.input(name, q)
+            spec.input(name, q, format!("input {}", j + 1))
         } else {
-            spec.input_lagged(name, q)
+            spec.input_lagged(name, q, format!("input {}", j + 1))
         };
     }
     for i in 0..pp {
@@ -459,7 +509,7 @@ pub fn build_state_space(p: &Params) -> ParamResult<Built> {
         } else {
             format!("y{}", i + 1)
         };
-        spec = spec.output(name, out);
+        spec = spec.output(name, out, format!("output {}", i + 1));
     }
     for k in 0..n {
         spec = spec.state(format!("x{k}"), out);
@@ -483,8 +533,7 @@ pub fn build_state_space(p: &Params) -> ParamResult<Built> {
 /// `a0 y(k) = b0 u(k) + b1 u(k-1) + ... - a1 y(k-1) - a2 y(k-2) - ...`
 /// (`num` = [b0, b1, ...], `den` = [a0, a1, ...], a0 != 0), evaluated at t = 0, T, 2T, ...
 /// and held. Discrete states `[y, u(k-1).., y(k-1)..]`, zero initial. The input is
-/// direct iff b0 != 0. Input `u` [`quantity`], output `y` [`out`].
-/// Params: `num` = [0, 1] (a unit delay), `den` = [1], `sample_time` = 1e-3 s (> 0).
+/// direct iff b0 != 0. The default is a unit delay.
 pub struct DiscreteTf {
     b: Vec<f64>,
     a: Vec<f64>,
@@ -519,9 +568,19 @@ impl Block for DiscreteTf {
 }
 
 pub fn build_discrete_tf(p: &Params) -> ParamResult<Built> {
-    let b = p.list("num", &[0.0, 1.0])?;
-    let a = p.list("den", &[1.0])?;
-    let ts = p.positive("sample_time", 1e-3)?;
+    let b = p.list(
+        "num",
+        &[0.0, 1.0],
+        "1",
+        "numerator b0, b1, ... in powers of z^-1",
+    )?;
+    let a = p.list(
+        "den",
+        &[1.0],
+        "1",
+        "denominator a0, a1, ... in powers of z^-1",
+    )?;
+    let ts = p.positive("sample_time", 1e-3, "s", "sample time")?;
     if b.is_empty() {
         return Err(ParamError::new("num", "needs at least one coefficient"));
     }
@@ -533,13 +592,15 @@ pub fn build_discrete_tf(p: &Params) -> ParamResult<Built> {
     }
     let (q, out) = in_out(p, "signal")?;
     let spec = if b[0] != 0.0 {
-        BlockSpec::new().input("u", q)
+        BlockSpec::new().input("u", q, "input")
     } else {
-        BlockSpec::new().input_lagged("u", q)
+        BlockSpec::new().input_lagged("u", q, "input")
     };
     let nd = 1 + (b.len() - 1) + (a.len() - 1);
     Ok(Built::new(
-        spec.output("y", out).discrete_states(nd).sampled(ts),
+        spec.output("y", out, "filtered output")
+            .discrete_states(nd)
+            .sampled(ts),
         DiscreteTf { b, a },
     ))
 }
@@ -563,6 +624,47 @@ mod tests {
     }
     fn l(v: &[f64]) -> ParamValue {
         ParamValue::List(v.to_vec())
+    }
+
+    #[test]
+    fn integrator_quantities_are_a_derivative_relation() {
+        let t = |v: &str| ParamValue::Text(v.into());
+        let build = |q: &str, out: &str| {
+            testkit::build(
+                &kind(build_integrator),
+                &[("quantity", t(q)), ("out", t(out))],
+            )
+        };
+        for (q, out) in [
+            ("velocity", "position"),
+            ("angular_speed", "angle"),
+            ("flow", "volume"),
+            ("acceleration", "velocity"),
+            ("signal", "pressure"),
+            ("position", "signal"),
+        ] {
+            assert!(build(q, out).is_ok(), "{q} -> {out}");
+        }
+        // A torque integrates to an angular momentum, not a speed.
+        let e = build("torque", "angular_speed").err().unwrap();
+        assert!(e.contains("torque") && e.contains("angular_speed"), "{e}");
+        let e = build("velocity", "angle").err().unwrap();
+        assert!(e.contains("the rate of angle is angular_speed"), "{e}");
+    }
+
+    #[test]
+    fn high_pass_step_response_decays_at_the_corner_frequency() {
+        // gain (s/wc)/(s/wc + 1) on a unit step: y = gain exp(-wc t).
+        let p = [("gain", n(2.0)), ("wc", n(50.0))];
+        let mut h = Harness::new(testkit::build(&kind(build_high_pass), &p).unwrap());
+        assert!((h.outputs(&[1.0])[0] - 2.0).abs() < 1e-12);
+        h.run(0.02, 1e-5, &|_| vec![1.0]);
+        let want = 2.0 * (-50.0 * 0.02_f64).exp();
+        assert!(
+            (h.outputs(&[1.0])[0] - want).abs() < 1e-8,
+            "{:?}",
+            h.outputs(&[1.0])
+        );
     }
 
     #[test]

@@ -16,7 +16,7 @@ use servoscope_engine::{BlockKind, Registry};
 
 /// Adds the control kinds to `r`.
 pub fn register(r: &mut Registry) {
-    let kinds: [(&'static str, &'static str, BuildFn); 10] = [
+    let kinds: [(&'static str, &'static str, BuildFn); 11] = [
         ("pid", "PID on e = r - y: direction-dependent kp, dead band, clamps, anti-windup, continuous or discrete", pid::build),
         ("first_order_lag", "tau dy/dt = gain u - y", linear::build_first_order_lag),
         ("integrator", "y = x0 + integral of u, optional limits and reset input", linear::build_integrator),
@@ -27,6 +27,7 @@ pub fn register(r: &mut Registry) {
         ("lead_lag", "gain (t_lead s + 1) / (t_lag s + 1)", linear::build_lead_lag),
         ("notch", "(s^2 + 2 zeta_z w s + w^2) / (s^2 + 2 zeta_p w s + w^2)", linear::build_notch),
         ("second_order", "gain wn^2 / (s^2 + 2 zeta wn s + wn^2)", linear::build_second_order),
+        ("high_pass", "first-order high-pass gain (s/wc) / (s/wc + 1)", linear::build_high_pass),
     ];
     for (name, summary, build) in kinds {
         r.add(BlockKind {

@@ -1,6 +1,6 @@
 //! PID controller.
 
-use crate::signal::common::{limits, quantity};
+use crate::signal::common::{limits, quantity, ratio_unit};
 use servoscope_engine::{Block, BlockSpec, Built, Io, ParamError, ParamResult, Params};
 
 /// PID controller on the error `e = r - y`, continuous or discrete.
@@ -26,13 +26,8 @@ use servoscope_engine::{Block, BlockSpec, Built, Io, ParamError, ParamResult, Pa
 ///   `D_k = (tf D_{k-1} + e_k - e_{k-1}) / (tf + T)` (tf = 0 gives the plain difference).
 ///   Discrete states `[u, I, D, e_prev]`.
 ///
-/// Both filter states start at zero (an initial error gives a derivative kick).
-///
-/// Inputs `r`, `y` [`quantity`, default "position"], direct whenever the output depends
-/// on them at the same instant; output `u` [`out`, default "voltage"].
-/// Params: `kp` = 1, `kp_neg` = kp, `ki` = 0 (1/s), `kd` = 0 (s), `tf` = 1e-3 s,
-/// `u_min`/`u_max` = unlimited, `i_min`/`i_max` = unlimited, `dead_band` = 0,
-/// `sample_time` = 0.
+/// Both filter states start at zero (an initial error gives a derivative kick). The
+/// inputs are direct whenever the output depends on them at the same instant.
 pub struct Pid {
     kp: f64,
     kp_neg: f64,
@@ -142,17 +137,38 @@ impl Block for Pid {
 }
 
 pub fn build(p: &Params) -> ParamResult<Built> {
-    let kp = p.number("kp", 1.0)?;
-    let kp_neg = p.number("kp_neg", kp)?;
-    let ki = p.number("ki", 0.0)?;
-    let kd = p.number("kd", 0.0)?;
-    let tf = p.non_negative("tf", 1e-3)?;
-    let (u_min, u_max) = limits(p, "u_min", "u_max")?;
-    let (i_min, i_max) = limits(p, "i_min", "i_max")?;
-    let dead_band = p.non_negative("dead_band", 0.0)?;
-    let ts = p.non_negative("sample_time", 0.0)?;
-    let q = quantity(p, "quantity", "position")?;
-    let out = quantity(p, "out", "voltage")?;
+    let q = quantity(
+        p,
+        "quantity",
+        "position",
+        "quantity of the reference and the measurement",
+    )?;
+    let out = quantity(p, "out", "voltage", "quantity of the command")?;
+    let gain = ratio_unit(out, q);
+    let kp = p.number("kp", 1.0, &gain, "proportional gain")?;
+    let kp_neg = p.number(
+        "kp_neg",
+        kp,
+        &gain,
+        "proportional gain for e < 0 (default: kp)",
+    )?;
+    let ki = p.number("ki", 0.0, &format!("{gain}/s"), "integral gain")?;
+    let kd = p.number("kd", 0.0, &format!("{gain} s"), "derivative gain")?;
+    let tf = p.non_negative("tf", 1e-3, "s", "derivative filter time constant")?;
+    let (u_min, u_max) = limits(
+        p,
+        ("u_min", "lower limit of the command (default: none)"),
+        ("u_max", "upper limit of the command (default: none)"),
+        out.si_unit(),
+    )?;
+    let (i_min, i_max) = limits(
+        p,
+        ("i_min", "lower limit of the integral term (default: none)"),
+        ("i_max", "upper limit of the integral term (default: none)"),
+        out.si_unit(),
+    )?;
+    let dead_band = p.non_negative("dead_band", 0.0, q.si_unit(), "error band with no action")?;
+    let ts = p.non_negative("sample_time", 0.0, "s", "sample time (0 = continuous)")?;
     if ts == 0.0 && kd != 0.0 && tf == 0.0 {
         return Err(ParamError::new(
             "tf",
@@ -167,11 +183,12 @@ pub fn build(p: &Params) -> ParamResult<Built> {
         kp != 0.0 || kp_neg != 0.0 || kd != 0.0
     };
     spec = if direct {
-        spec.input("r", q).input("y", q)
+        spec.input("r", q, "reference").input("y", q, "measurement")
     } else {
-        spec.input_lagged("r", q).input_lagged("y", q)
+        spec.input_lagged("r", q, "reference")
+            .input_lagged("y", q, "measurement")
     };
-    spec = spec.output("u", out);
+    spec = spec.output("u", out, "command");
     let (mut xi, mut xd) = (None, None);
     if ts > 0.0 {
         spec = spec.discrete_states(4).sampled(ts);

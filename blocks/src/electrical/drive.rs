@@ -18,13 +18,8 @@ use std::f64::consts::PI;
 /// Both integrators stop while their loop is saturated and the error pushes further
 /// (clamping anti-windup). States `i`, `omega`, `I_w` [current], `I_i` [voltage].
 /// The defaults give a ~1 kHz current loop (kp_i = L wc, ki_i = R wc: pole-zero
-/// cancellation) and a ~50 Hz speed loop (kp_w = J ws / kt, ki_w = kp_w ws / 5).
-///
-/// Inputs `omega_ref` [angular_speed], `t_load` [torque] (both lagged: every output is
-/// a state); outputs `omega` [angular_speed], `i` [current], `torque` [torque].
-/// Params: `r` = 0.5 Ohm, `l` = 1e-3 H, `ke` = 0.05 V s/rad, `kt` = 0.05 N m/A,
-/// `j` = 1e-4 kg m^2, `b` = 1e-5 N m s/rad, `kp_w` = 0.2 pi A s/rad, `ki_w` = 4 pi^2 A/rad,
-/// `kp_i` = 2 pi V/A, `ki_i` = 1000 pi V/(A s), `i_max` = 10 A, `v_max` = 24 V.
+/// cancellation) and a ~50 Hz speed loop (kp_w = J ws / kt, ki_w = kp_w ws / 5). Both
+/// inputs are lagged: every output is a state.
 pub struct Bldc {
     r: f64,
     l: f64,
@@ -72,26 +67,26 @@ impl Block for Bldc {
 
 pub fn build_bldc(p: &Params) -> ParamResult<Built> {
     let b = Bldc {
-        r: p.positive("r", 0.5)?,
-        l: p.positive("l", 1e-3)?,
-        ke: p.positive("ke", 0.05)?,
-        kt: p.positive("kt", 0.05)?,
-        j: p.positive("j", 1e-4)?,
-        b: p.non_negative("b", 1e-5)?,
-        kp_w: p.non_negative("kp_w", 0.2 * PI)?,
-        ki_w: p.non_negative("ki_w", 4.0 * PI * PI)?,
-        kp_i: p.non_negative("kp_i", 2.0 * PI)?,
-        ki_i: p.non_negative("ki_i", 1000.0 * PI)?,
-        i_max: p.positive("i_max", 10.0)?,
-        v_max: p.positive("v_max", 24.0)?,
+        r: p.positive("r", 0.5, "Ohm", "winding resistance")?,
+        l: p.positive("l", 1e-3, "H", "winding inductance")?,
+        ke: p.positive("ke", 0.05, "V s/rad", "back-EMF constant")?,
+        kt: p.positive("kt", 0.05, "N m/A", "torque constant")?,
+        j: p.positive("j", 1e-4, "kg m^2", "rotor inertia")?,
+        b: p.non_negative("b", 1e-5, "N m s/rad", "viscous friction")?,
+        kp_w: p.non_negative("kp_w", 0.2 * PI, "A s/rad", "speed loop proportional gain")?,
+        ki_w: p.non_negative("ki_w", 4.0 * PI * PI, "A/rad", "speed loop integral gain")?,
+        kp_i: p.non_negative("kp_i", 2.0 * PI, "V/A", "current loop proportional gain")?,
+        ki_i: p.non_negative("ki_i", 1000.0 * PI, "V/(A s)", "current loop integral gain")?,
+        i_max: p.positive("i_max", 10.0, "A", "current limit")?,
+        v_max: p.positive("v_max", 24.0, "V", "voltage limit")?,
     };
     Ok(Built::new(
         BlockSpec::new()
-            .input_lagged("omega_ref", Quantity::AngularSpeed)
-            .input_lagged("t_load", Quantity::Torque)
-            .output("omega", Quantity::AngularSpeed)
-            .output("i", Quantity::Current)
-            .output("torque", Quantity::Torque)
+            .input_lagged("omega_ref", Quantity::AngularSpeed, "speed command")
+            .input_lagged("t_load", Quantity::Torque, "load torque")
+            .output("omega", Quantity::AngularSpeed, "rotor speed")
+            .output("i", Quantity::Current, "winding current")
+            .output("torque", Quantity::Torque, "electromagnetic torque")
             .state("i", Quantity::Current)
             .state("omega", Quantity::AngularSpeed)
             .state("speed_integral", Quantity::Current)
@@ -103,9 +98,6 @@ pub fn build_bldc(p: &Params) -> ParamResult<Built> {
 /// Averaged PWM H-bridge (seed 004: 24 V supply, antiphase legs, duty limit
 /// 5398/5400): `v = v_supply * clamp(d, -duty_max, duty_max)` with `d = 0` inside the
 /// dead band `|duty| <= dead_band`, so `|v| <= v_supply` (supply saturation).
-/// Input `duty` [signal] (direct), output `v` [voltage].
-/// Params: `v_supply` = 24 V (> 0), `duty_max` = 1 (in (0, 1]), `dead_band` = 0
-/// (>= 0, < duty_max).
 pub struct HBridge {
     v_supply: f64,
     duty_max: f64,
@@ -114,22 +106,26 @@ pub struct HBridge {
 
 impl Block for HBridge {
     fn outputs(&self, io: &Io, y: &mut [f64]) {
-        let d = io.u[0];
-        let d = if d.abs() <= self.dead_band { 0.0 } else { d };
+        let duty = io.u[0];
+        let d = if duty.abs() <= self.dead_band {
+            0.0
+        } else {
+            duty
+        };
         y[0] = self.v_supply * d.clamp(-self.duty_max, self.duty_max);
     }
 }
 
 pub fn build_h_bridge(p: &Params) -> ParamResult<Built> {
-    let v_supply = p.positive("v_supply", 24.0)?;
-    let duty_max = p.number("duty_max", 1.0)?;
+    let v_supply = p.positive("v_supply", 24.0, "V", "supply voltage")?;
+    let duty_max = p.number("duty_max", 1.0, "1", "largest duty cycle, in (0, 1]")?;
     if duty_max <= 0.0 || duty_max > 1.0 {
         return Err(ParamError::new(
             "duty_max",
             format!("must be in (0, 1], got {duty_max}"),
         ));
     }
-    let dead_band = p.non_negative("dead_band", 0.0)?;
+    let dead_band = p.non_negative("dead_band", 0.0, "1", "duty band with no output")?;
     if dead_band >= duty_max {
         return Err(ParamError::new(
             "dead_band",
@@ -138,8 +134,8 @@ pub fn build_h_bridge(p: &Params) -> ParamResult<Built> {
     }
     Ok(Built::new(
         BlockSpec::new()
-            .input("duty", Quantity::Signal)
-            .output("v", Quantity::Voltage),
+            .input("duty", Quantity::Signal, "duty command, -1..1")
+            .output("v", Quantity::Voltage, "bridge output voltage"),
         HBridge {
             v_supply,
             duty_max,

@@ -11,11 +11,7 @@ use servoscope_engine::{Block, BlockSpec, Built, Io, ParamResult, Params, Quanti
 /// torque = kt i   (electromagnetic torque)
 /// ```
 ///
-/// No-load steady speed `omega = kt v / (kt ke + R b)`.
-/// Inputs `v` [voltage], `t_load` [torque] (both lagged); outputs `omega`
-/// [angular_speed], `i` [current], `torque` [torque]; states `i`, `omega`.
-/// Params: `r` = 0.32 Ohm, `l` = 2e-3 H, `ke` = 0.0859 V s/rad, `kt` = 0.0859 N m/A,
-/// `j` = 1e-4 kg m^2, `b` = 1e-5 N m s/rad (all > 0 except b >= 0), `omega0` = 0.
+/// No-load steady speed `omega = kt v / (kt ke + R b)`. States `i`, `omega`.
 pub struct DcMotor {
     r: f64,
     l: f64,
@@ -43,20 +39,20 @@ impl Block for DcMotor {
 }
 
 pub fn build_dc_motor(p: &Params) -> ParamResult<Built> {
-    let r = p.positive("r", 0.32)?;
-    let l = p.positive("l", 2e-3)?;
-    let ke = p.positive("ke", 0.0859)?;
-    let kt = p.positive("kt", 0.0859)?;
-    let j = p.positive("j", 1e-4)?;
-    let b = p.non_negative("b", 1e-5)?;
-    let omega0 = p.number("omega0", 0.0)?;
+    let r = p.positive("r", 0.32, "Ohm", "armature resistance")?;
+    let l = p.positive("l", 2e-3, "H", "armature inductance")?;
+    let ke = p.positive("ke", 0.0859, "V s/rad", "back-EMF constant")?;
+    let kt = p.positive("kt", 0.0859, "N m/A", "torque constant")?;
+    let j = p.positive("j", 1e-4, "kg m^2", "rotor inertia")?;
+    let b = p.non_negative("b", 1e-5, "N m s/rad", "viscous friction")?;
+    let omega0 = p.number("omega0", 0.0, "rad/s", "initial speed")?;
     Ok(Built::new(
         BlockSpec::new()
-            .input_lagged("v", Quantity::Voltage)
-            .input_lagged("t_load", Quantity::Torque)
-            .output("omega", Quantity::AngularSpeed)
-            .output("i", Quantity::Current)
-            .output("torque", Quantity::Torque)
+            .input_lagged("v", Quantity::Voltage, "armature voltage")
+            .input_lagged("t_load", Quantity::Torque, "load torque")
+            .output("omega", Quantity::AngularSpeed, "rotor speed")
+            .output("i", Quantity::Current, "armature current")
+            .output("torque", Quantity::Torque, "electromagnetic torque kt i")
             .state("i", Quantity::Current)
             .state("omega", Quantity::AngularSpeed),
         DcMotor {
@@ -79,9 +75,7 @@ pub fn build_dc_motor(p: &Params) -> ParamResult<Built> {
 /// force   = kf i
 /// ```
 ///
-/// Inputs `v` [voltage] (lagged) and, when `ke` > 0, `v_arm` [velocity] (lagged);
-/// outputs `force` [force], `i` [current]; state `i`.
-/// Params: `r` = 5 Ohm (> 0), `l` = 5e-3 H (> 0), `kf` = 20 N/A, `ke` = 0 V s/m (>= 0).
+/// The input `v_arm` exists only with `ke > 0`. State `i`.
 pub struct ForceMotor {
     r: f64,
     l: f64,
@@ -91,31 +85,34 @@ pub struct ForceMotor {
 
 impl Block for ForceMotor {
     fn outputs(&self, io: &Io, y: &mut [f64]) {
-        y[0] = self.kf * io.x[0];
-        y[1] = io.x[0];
+        let i = io.x[0];
+        y[0] = self.kf * i;
+        y[1] = i;
     }
     fn derivatives(&self, io: &Io, dx: &mut [f64]) {
+        let (v, i) = (io.u[0], io.x[0]);
         let emf = if self.ke > 0.0 {
-            self.ke * io.u[1]
+            let v_arm = io.u[1];
+            self.ke * v_arm
         } else {
             0.0
         };
-        dx[0] = (io.u[0] - self.r * io.x[0] - emf) / self.l;
+        dx[0] = (v - self.r * i - emf) / self.l;
     }
 }
 
 pub fn build_force_motor(p: &Params) -> ParamResult<Built> {
-    let r = p.positive("r", 5.0)?;
-    let l = p.positive("l", 5e-3)?;
-    let kf = p.number("kf", 20.0)?;
-    let ke = p.non_negative("ke", 0.0)?;
-    let mut spec = BlockSpec::new().input_lagged("v", Quantity::Voltage);
+    let r = p.positive("r", 5.0, "Ohm", "coil resistance")?;
+    let l = p.positive("l", 5e-3, "H", "coil inductance")?;
+    let kf = p.number("kf", 20.0, "N/A", "force constant")?;
+    let ke = p.non_negative("ke", 0.0, "V s/m", "back-EMF constant (0 = none)")?;
+    let mut spec = BlockSpec::new().input_lagged("v", Quantity::Voltage, "coil voltage");
     if ke > 0.0 {
-        spec = spec.input_lagged("v_arm", Quantity::Velocity);
+        spec = spec.input_lagged("v_arm", Quantity::Velocity, "armature velocity");
     }
     Ok(Built::new(
-        spec.output("force", Quantity::Force)
-            .output("i", Quantity::Current)
+        spec.output("force", Quantity::Force, "force kf i")
+            .output("i", Quantity::Current, "coil current")
             .state("i", Quantity::Current),
         ForceMotor { r, l, kf, ke },
     ))

@@ -13,12 +13,6 @@ use servoscope_engine::{
 /// precharge the accumulator is empty (`V_f < 0`): only the oil in the port remains,
 /// `p = p_pr + beta V_f / v_port` (continuous at `V_f = 0`). The gas volume is floored at
 /// `1e-6 V_g0` so the pressure stays finite.
-///
-/// Ports: input `q` [m^3/s] (flow into the accumulator, lagged); outputs `p` [Pa] gauge,
-/// `v_f` [m^3] (stored oil volume). State `v_f`.
-/// Parameters: `v_gas` 1e-3 m^3 (gas volume at precharge, > 0), `p_pr` 5e6 Pa, `n` 1.4
-/// (1 = isothermal ... 1.67), `p_atm` 101325 Pa, `p0` (= p_pr) initial pressure,
-/// `v_port` 1e-5 m^3, `beta` 1.2e9 Pa.
 pub struct Accumulator {
     v_g0: f64,
     p_pr: f64,
@@ -47,22 +41,30 @@ impl Block for Accumulator {
         x[0] = self.vf0;
     }
     fn outputs(&self, io: &Io, y: &mut [f64]) {
-        y[0] = self.pressure(io.x[0]);
-        y[1] = io.x[0];
+        let v_f = io.x[0];
+        y[0] = self.pressure(v_f);
+        y[1] = v_f;
     }
     fn derivatives(&self, io: &Io, dx: &mut [f64]) {
-        dx[0] = io.u[0];
+        let q = io.u[0];
+        dx[0] = q;
     }
 }
 
 fn build(p: &Params) -> ParamResult<Built> {
-    let v_g0 = p.positive("v_gas", 1e-3)?;
-    let p_pr = p.non_negative("p_pr", 5e6)?;
-    let n = p.number_in("n", 1.4, 1.0, 1.67)?;
-    let p_atm = p.positive("p_atm", P_ATM)?;
-    let p0 = p.number("p0", p_pr)?;
-    let v_port = p.positive("v_port", 1e-5)?;
-    let beta = p.positive("beta", 1.2e9)?;
+    let v_g0 = p.positive("v_gas", 1e-3, "m^3", "gas volume at the precharge pressure")?;
+    let p_pr = p.non_negative("p_pr", 5e6, "Pa", "precharge pressure (gauge)")?;
+    let n = p.number_in(
+        "n",
+        1.4,
+        (1.0, 1.67),
+        "1",
+        "polytropic exponent (1 isothermal, 1.4 adiabatic)",
+    )?;
+    let p_atm = p.positive("p_atm", P_ATM, "Pa", "atmospheric pressure")?;
+    let p0 = p.number("p0", p_pr, "Pa", "initial pressure (default: p_pr)")?;
+    let v_port = p.positive("v_port", 1e-5, "m^3", "oil volume of the port")?;
+    let beta = p.positive("beta", 1.2e9, "Pa", "oil bulk modulus")?;
     if p0 <= -p_atm {
         return Err(ParamError::new(
             "p0",
@@ -75,9 +77,9 @@ fn build(p: &Params) -> ParamResult<Built> {
         (p0 - p_pr) * v_port / beta
     };
     let spec = BlockSpec::new()
-        .input_lagged("q", Quantity::Flow)
-        .output("p", Quantity::Pressure)
-        .output("v_f", Quantity::Volume)
+        .input_lagged("q", Quantity::Flow, "flow into the accumulator")
+        .output("p", Quantity::Pressure, "pressure (gauge)")
+        .output("v_f", Quantity::Volume, "stored oil volume")
         .state("v_f", Quantity::Volume);
     Ok(Built::new(
         spec,

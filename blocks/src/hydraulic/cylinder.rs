@@ -11,15 +11,6 @@ use servoscope_engine::{Block, BlockKind, BlockSpec, Built, Io, ParamResult, Par
 /// `Q_l = c_l (pa - pb)` (effects.md `piston_leakage`), `beta_eff` from effects.md
 /// `air_entrainment` (equal to `beta` when `eps = 0`), `f = ap pa - ab pb`.
 ///
-/// Ports: inputs `qa`, `qb` [m^3/s] (flow into chambers A and B), `v` [m/s], `x` [m]
-/// (rod, positive extending A), all lagged; outputs `pa`, `pb` [Pa], `f` [N]. States
-/// `pa`, `pb`.
-///
-/// Parameters: `ap` 1.3e-3 m^2, `ab` (= ap) m^2, `v0a`, `v0b` 8e-5 m^3 (chamber volume
-/// at x = 0, dead volume included), `beta` 1.2e9 Pa, `p0a`, `p0b` 0 Pa (initial),
-/// `c_l` 0 m^3/(s Pa), `eps` 0 (air fraction, 0..1), `v_min` 1e-7 m^3 (volume floor),
-/// `p_min` -1e30 Pa (cavitation floor, `<= -1e30` = none).
-///
 /// Cavitation: the pressures the chambers show (outputs, force, leakage) are floored at
 /// `p_min`; below it the state keeps integrating the net outflow and stands for the
 /// vapour volume `V (p_min - p) / beta` that must refill before the pressure rises
@@ -65,25 +56,58 @@ impl Block for Cylinder {
 }
 
 fn build(p: &Params) -> ParamResult<Built> {
-    let ap = p.positive("ap", 1.3e-3)?;
-    let ab = p.positive("ab", ap)?;
-    let v0a = p.positive("v0a", 8e-5)?;
-    let v0b = p.positive("v0b", 8e-5)?;
-    let beta = p.positive("beta", 1.2e9)?;
-    let p0a = p.number("p0a", 0.0)?;
-    let p0b = p.number("p0b", 0.0)?;
-    let c_l = p.non_negative("c_l", 0.0)?;
-    let eps = p.number_in("eps", 0.0, 0.0, 1.0)?;
-    let v_min = p.positive("v_min", 1e-7)?;
-    let p_min = p.number("p_min", -1e30)?;
+    let ap = p.positive("ap", 1.3e-3, "m^2", "piston area, side A")?;
+    let ab = p.positive("ab", ap, "m^2", "piston area, side B (default: ap)")?;
+    let v0a = p.positive(
+        "v0a",
+        8e-5,
+        "m^3",
+        "chamber A volume at x = 0, dead volume included",
+    )?;
+    let v0b = p.positive(
+        "v0b",
+        8e-5,
+        "m^3",
+        "chamber B volume at x = 0, dead volume included",
+    )?;
+    let beta = p.positive("beta", 1.2e9, "Pa", "oil bulk modulus")?;
+    let p0a = p.number("p0a", 0.0, "Pa", "initial pressure in chamber A")?;
+    let p0b = p.number("p0b", 0.0, "Pa", "initial pressure in chamber B")?;
+    let c_l = p.non_negative("c_l", 0.0, "m^3/(s Pa)", "leakage across the piston")?;
+    let eps = p.number_in(
+        "eps",
+        0.0,
+        (0.0, 1.0),
+        "1",
+        "volume fraction of entrained air",
+    )?;
+    let v_min = p.positive("v_min", 1e-7, "m^3", "floor of a chamber volume")?;
+    let p_min = p.number(
+        "p_min",
+        -1e30,
+        "Pa",
+        "cavitation floor of the chamber pressures (<= -1e30: none)",
+    )?;
     let spec = BlockSpec::new()
-        .input_lagged("qa", Quantity::Flow)
-        .input_lagged("qb", Quantity::Flow)
-        .input_lagged("v", Quantity::Velocity)
-        .input_lagged("x", Quantity::Position)
-        .output("pa", Quantity::Pressure)
-        .output("pb", Quantity::Pressure)
-        .output("f", Quantity::Force)
+        .input_lagged("qa", Quantity::Flow, "flow into chamber A")
+        .input_lagged("qb", Quantity::Flow, "flow into chamber B")
+        .input_lagged(
+            "v",
+            Quantity::Velocity,
+            "rod velocity, positive extending A",
+        )
+        .input_lagged(
+            "x",
+            Quantity::Position,
+            "rod position, positive extending A",
+        )
+        .output("pa", Quantity::Pressure, "pressure in chamber A")
+        .output("pb", Quantity::Pressure, "pressure in chamber B")
+        .output(
+            "f",
+            Quantity::Force,
+            "hydraulic force on the piston, ap pa - ab pb",
+        )
         .state("pa", Quantity::Pressure)
         .state("pb", Quantity::Pressure);
     Ok(Built::new(

@@ -8,12 +8,6 @@ use servoscope_engine::{Block, BlockKind, BlockSpec, Built, Io, ParamResult, Par
 ///
 /// `q1 = (p1 - p2) / R`,  `R = 128 mu L / (pi d^4)` (laminar pipe flow)
 /// `dp2/dt = beta_eff(p2) / V (q1 - q2)`, `V = pi d^2 L / 4`
-///
-/// Ports: inputs `p1` [Pa] (inlet pressure, direct), `q2` [m^3/s] (flow drawn at the
-/// outlet, lagged); outputs `q1` [m^3/s] (flow entering at the inlet), `p2` [Pa]
-/// (outlet pressure). State `p2`.
-/// Parameters: `length` 1 m, `d` 0.01 m (inner diameter), `mu` 0.0128 Pa s, `beta`
-/// 1.2e9 Pa, `eps` 0 (air fraction), `p0` 0 Pa (initial outlet pressure).
 pub struct Line {
     r: f64,
     v: f64,
@@ -27,30 +21,38 @@ impl Block for Line {
         x[0] = self.p0;
     }
     fn outputs(&self, io: &Io, y: &mut [f64]) {
-        y[0] = (io.u[0] - io.x[0]) / self.r;
-        y[1] = io.x[0];
+        let (p1, p2) = (io.u[0], io.x[0]);
+        y[0] = (p1 - p2) / self.r;
+        y[1] = p2;
     }
     fn derivatives(&self, io: &Io, dx: &mut [f64]) {
-        let q1 = (io.u[0] - io.x[0]) / self.r;
-        dx[0] = beta_eff(self.beta, self.eps, io.x[0]) / self.v * (q1 - io.u[1]);
+        let (p1, q2, p2) = (io.u[0], io.u[1], io.x[0]);
+        let q1 = (p1 - p2) / self.r;
+        dx[0] = beta_eff(self.beta, self.eps, p2) / self.v * (q1 - q2);
     }
 }
 
 fn build(p: &Params) -> ParamResult<Built> {
-    let length = p.positive("length", 1.0)?;
-    let d = p.positive("d", 0.01)?;
-    let mu = p.positive("mu", 0.0128)?;
-    let beta = p.positive("beta", 1.2e9)?;
-    let eps = p.number_in("eps", 0.0, 0.0, 1.0)?;
-    let p0 = p.number("p0", 0.0)?;
+    let length = p.positive("length", 1.0, "m", "line length")?;
+    let d = p.positive("d", 0.01, "m", "inner diameter")?;
+    let mu = p.positive("mu", 0.0128, "Pa s", "dynamic viscosity")?;
+    let beta = p.positive("beta", 1.2e9, "Pa", "oil bulk modulus")?;
+    let eps = p.number_in(
+        "eps",
+        0.0,
+        (0.0, 1.0),
+        "1",
+        "volume fraction of entrained air",
+    )?;
+    let p0 = p.number("p0", 0.0, "Pa", "initial outlet pressure")?;
     let pi = std::f64::consts::PI;
     let r = 128.0 * mu * length / (pi * d.powi(4));
     let v = pi * d * d / 4.0 * length;
     let spec = BlockSpec::new()
-        .input("p1", Quantity::Pressure)
-        .input_lagged("q2", Quantity::Flow)
-        .output("q1", Quantity::Flow)
-        .output("p2", Quantity::Pressure)
+        .input("p1", Quantity::Pressure, "inlet pressure")
+        .input_lagged("q2", Quantity::Flow, "flow drawn at the outlet")
+        .output("q1", Quantity::Flow, "flow entering at the inlet")
+        .output("p2", Quantity::Pressure, "outlet pressure")
         .state("p2", Quantity::Pressure);
     Ok(Built::new(
         spec,

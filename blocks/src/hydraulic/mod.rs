@@ -57,6 +57,9 @@ pub fn register(r: &mut Registry) {
     r.add(relief::CHECK_VALVE);
     r.add(relief::RELIEF_VALVE);
     r.add(pump::PUMP);
+    r.add(pump::VARIABLE_PUMP);
+    r.add(pump::HYDRAULIC_MOTOR);
+    r.add(pump::VARIABLE_MOTOR);
     r.add(accumulator::ACCUMULATOR);
     r.add(line::LINE);
     r.add(onoff::ONOFF_VALVE);
@@ -119,7 +122,7 @@ mod tests {
                 }
             }
         }
-        assert_eq!(n, 21);
+        assert_eq!(n, 28);
         for name in [
             "pressure_source",
             "tank",

@@ -17,12 +17,8 @@ const D_Q: usize = 3; // pending switchings: (due time, value) pairs
 /// then follows with a first-order travel, `tau dx/dt = cmd(t - t_sw) - x`;
 /// `A = a_leak + (area - a_leak) x`, `q = orifice(A, p1 - p2)` (shared orifice law).
 ///
-/// Ports: inputs `s` [1] (command, lagged), `p1`, `p2` [Pa] (direct); outputs `q`
-/// [m^3/s] from 1 to 2, `x` [1] (opening 0..1). State `x`; two zero crossings (command
-/// edge, end of delay); updated after every step to catch a command present at t = 0.
-/// Parameters: `cd` 0.67, `rho` 850, `dp_tr` 1e3 Pa, `area` 1e-5 m^2 (open, > 0),
-/// `a_leak` 0 m^2 (closed), `tau` 5e-3 s (travel time constant, > 0), `t_sw` 0 s
-/// (switching delay), `s0` 0 (initial command, 0/1).
+/// Two zero crossings (command edge, end of delay); updated after every step to catch a
+/// command present at t = 0.
 pub struct OnOffValve {
     law: OrificeLaw,
     area: f64,
@@ -78,10 +74,11 @@ impl Block for OnOffValve {
         d[D_SEEN] = self.s0;
     }
     fn outputs(&self, io: &Io, y: &mut [f64]) {
+        let (p1, p2) = (io.u[1], io.u[2]);
         let x = io.x[0].clamp(0.0, 1.0);
         let a = self.a_leak + (self.area - self.a_leak) * x;
         y[0] = if a > 0.0 {
-            self.law.flow(a, io.u[1] - io.u[2])
+            self.law.flow(a, p1 - p2)
         } else {
             0.0
         };
@@ -126,17 +123,27 @@ impl Block for OnOffValve {
 
 fn build(p: &Params) -> ParamResult<Built> {
     let (cd, rho, dp_tr) = edge_params(p)?;
-    let area = p.positive("area", 1e-5)?;
-    let a_leak = p.number_in("a_leak", 0.0, 0.0, area)?;
-    let tau = p.positive("tau", 5e-3)?;
-    let t_sw = p.non_negative("t_sw", 0.0)?;
-    let s0 = if p.flag("s0", false)? { 1.0 } else { 0.0 };
+    let area = p.positive("area", 1e-5, "m^2", "area when open")?;
+    let a_leak = p.number_in(
+        "a_leak",
+        0.0,
+        (0.0, area),
+        "m^2",
+        "leakage area when closed",
+    )?;
+    let tau = p.positive("tau", 5e-3, "s", "travel time constant")?;
+    let t_sw = p.non_negative("t_sw", 0.0, "s", "switching delay")?;
+    let s0 = if p.flag("s0", false, "initially commanded open")? {
+        1.0
+    } else {
+        0.0
+    };
     let spec = BlockSpec::new()
-        .input_lagged("s", Quantity::Signal)
-        .input("p1", Quantity::Pressure)
-        .input("p2", Quantity::Pressure)
-        .output("q", Quantity::Flow)
-        .output("x", Quantity::Signal)
+        .input_lagged("s", Quantity::Signal, "command, open when > 0.5")
+        .input("p1", Quantity::Pressure, "inlet pressure")
+        .input("p2", Quantity::Pressure, "outlet pressure")
+        .output("q", Quantity::Flow, "flow from inlet to outlet")
+        .output("x", Quantity::Signal, "opening 0..1")
         .state("x", Quantity::Signal)
         .discrete_states(D_Q + 2 * QUEUE)
         .zero_crossings(2)

@@ -218,15 +218,18 @@ impl OrificeLaw {
 
 /// Reads the common `cd`, `rho`, `dp_tr` parameters of a metering edge.
 pub(crate) fn edge_params(p: &Params) -> ParamResult<(f64, f64, f64)> {
-    let cd = p.positive("cd", 0.67)?;
-    let rho = p.positive("rho", 850.0)?;
-    let dp_tr = p.positive("dp_tr", 1e3)?;
+    let cd = p.positive("cd", 0.67, "1", "discharge coefficient")?;
+    let rho = p.positive("rho", 850.0, "kg/m^3", "oil density")?;
+    let dp_tr = p.positive(
+        "dp_tr",
+        1e3,
+        "Pa",
+        "pressure drop where the law turns from laminar to turbulent",
+    )?;
     Ok((cd, rho, dp_tr))
 }
 
 /// Fixed sharp-edged orifice between two pressures.
-///
-/// Ports: inputs `p1`, `p2` [Pa] (direct); output `q` [m^3/s], positive from 1 to 2.
 ///
 /// Equations (dp = p1 - p2):
 /// - `law = "turbulent"`: `q = Cd A sqrt(2/rho) dp / (dp^2 + dp_tr^2)^(1/4)`
@@ -236,9 +239,6 @@ pub(crate) fn edge_params(p: &Params) -> ParamResult<(f64, f64, f64)> {
 /// - `law = "reynolds"`: `Cd(Re) = Cd tanh(sqrt(Re/re_t))`, `Re = rho |q| d_h / (mu A)`,
 ///   `d_h` default `sqrt(4A/pi)` (effects.md `laminar_orifice`, Di Rito seed 003); the
 ///   implicit equation is solved by [`reynolds_flow`].
-///
-/// Parameters: `cd` 0.67, `area` 1e-6 m^2 (> 0), `rho` 850 kg/m^3, `dp_tr` 1e3 Pa,
-/// `law` "turbulent", `k_lam` m^3/(s Pa), `re_t` 1000, `mu` 0.0128 Pa s, `d_h` m.
 pub struct Orifice {
     law: OrificeLaw,
     area: f64,
@@ -246,18 +246,39 @@ pub struct Orifice {
 
 impl Block for Orifice {
     fn outputs(&self, io: &Io, y: &mut [f64]) {
-        y[0] = self.law.flow(self.area, io.u[0] - io.u[1]);
+        let (p1, p2) = (io.u[0], io.u[1]);
+        y[0] = self.law.flow(self.area, p1 - p2);
     }
 }
 
 fn build(p: &Params) -> ParamResult<Built> {
     let (cd, rho, dp_tr) = edge_params(p)?;
-    let area = p.positive("area", 1e-6)?;
-    let law = p.choice("law", "turbulent", &["turbulent", "laminar", "reynolds"])?;
-    let k_lam = p.non_negative("k_lam", cd * area * (2.0 / rho).sqrt() / dp_tr.sqrt())?;
-    let re_t = p.positive("re_t", 1000.0)?;
-    let mu = p.positive("mu", 0.0128)?;
-    let d_h = p.positive("d_h", (4.0 * area / std::f64::consts::PI).sqrt())?;
+    let area = p.positive("area", 1e-6, "m^2", "opening area")?;
+    let law = p.choice(
+        "law",
+        "turbulent",
+        &["turbulent", "laminar", "reynolds"],
+        "flow law: turbulent, laminar or Reynolds-dependent Cd",
+    )?;
+    let k_lam = p.non_negative(
+        "k_lam",
+        cd * area * (2.0 / rho).sqrt() / dp_tr.sqrt(),
+        "m^3/(s Pa)",
+        "laminar coefficient (law = laminar; default: the turbulent law's slope at dp = 0)",
+    )?;
+    let re_t = p.positive(
+        "re_t",
+        1000.0,
+        "1",
+        "transition Reynolds number (law = reynolds)",
+    )?;
+    let mu = p.positive("mu", 0.0128, "Pa s", "dynamic viscosity (law = reynolds)")?;
+    let d_h = p.positive(
+        "d_h",
+        (4.0 * area / std::f64::consts::PI).sqrt(),
+        "m",
+        "hydraulic diameter (law = reynolds; default: that of a round opening)",
+    )?;
     let law = match law.as_str() {
         "turbulent" => Law::Turbulent,
         "laminar" => Law::Laminar { k_lam },
@@ -268,9 +289,9 @@ fn build(p: &Params) -> ParamResult<Built> {
         _ => return Err(ParamError::new("law", "unknown law")),
     };
     let spec = BlockSpec::new()
-        .input("p1", Quantity::Pressure)
-        .input("p2", Quantity::Pressure)
-        .output("q", Quantity::Flow);
+        .input("p1", Quantity::Pressure, "pressure on side 1")
+        .input("p2", Quantity::Pressure, "pressure on side 2")
+        .output("q", Quantity::Flow, "flow from side 1 to side 2");
     Ok(Built::new(
         spec,
         Orifice {

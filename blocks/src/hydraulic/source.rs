@@ -5,8 +5,6 @@ use servoscope_engine::{Block, BlockKind, BlockSpec, Built, Io, ParamResult, Par
 /// Ideal pressure boundary: `p = const` (Pa, gauge), whatever flow it delivers.
 /// Used as `pressure_source` (supply Ps) and `tank` (return Pr); Hopsan's
 /// HydraulicPressureSourceC / HydraulicTankC.
-///
-/// Ports: no inputs; output `p` [Pa]. Parameter: `p` (Pa, default 0).
 pub struct PressureSource {
     p: f64,
 }
@@ -18,8 +16,10 @@ impl Block for PressureSource {
 }
 
 fn build(p: &Params) -> ParamResult<Built> {
-    let value = p.number("p", 0.0)?;
-    let spec = BlockSpec::new().output("p", Quantity::Pressure).constant();
+    let value = p.number("p", 0.0, "Pa", "pressure (gauge)")?;
+    let spec = BlockSpec::new()
+        .output("p", Quantity::Pressure, "the boundary's pressure")
+        .constant();
     Ok(Built::new(spec, PressureSource { p: value }))
 }
 

@@ -16,10 +16,6 @@ use servoscope_engine::{Block, BlockKind, BlockSpec, Built, Io, ParamResult, Par
 /// spool rate is limited (effects.md `spool_rate_limit`): `vs` becomes a limited integrator,
 /// `dxv/dt = clamp(vs, -v_max, v_max)` and `dvs/dt = 0` while `|vs| >= v_max` and the
 /// acceleration pushes further out (anti-windup).
-///
-/// Ports: input `u` [V] (lagged); output `xv` [m].
-/// Parameters: `kfs` 5e-5 m/V, `wn` 2 pi 25 rad/s (> 0), `zeta` 0.7 (>= 0),
-/// `tau_p` 1/(2 pi 40) s (>= 0), `v_max` 0 m/s (0 = no limit).
 pub struct DdvSpool {
     kfs: f64,
     wn: f64,
@@ -48,7 +44,8 @@ impl Block for DdvSpool {
 
     #[inline(always)]
     fn derivatives(&self, io: &Io, dx: &mut [f64]) {
-        let target = self.kfs * io.u[0];
+        let u = io.u[0];
+        let target = self.kfs * u;
         let i = self.ix();
         let f = if i == 1 {
             dx[0] = (target - io.x[0]) / self.tau_p;
@@ -71,14 +68,25 @@ impl Block for DdvSpool {
 }
 
 fn build(p: &Params) -> ParamResult<Built> {
-    let kfs = p.number("kfs", 5e-5)?;
-    let wn = p.positive("wn", 2.0 * std::f64::consts::PI * 25.0)?;
-    let zeta = p.non_negative("zeta", 0.7)?;
-    let tau_p = p.non_negative("tau_p", 1.0 / (2.0 * std::f64::consts::PI * 40.0))?;
-    let v_max = p.non_negative("v_max", 0.0)?;
+    let two_pi = 2.0 * std::f64::consts::PI;
+    let kfs = p.number(
+        "kfs",
+        5e-5,
+        "m/V",
+        "static gain from drive voltage to spool position",
+    )?;
+    let wn = p.positive("wn", two_pi * 25.0, "rad/s", "spool natural frequency")?;
+    let zeta = p.non_negative("zeta", 0.7, "1", "spool damping ratio")?;
+    let tau_p = p.non_negative(
+        "tau_p",
+        1.0 / (two_pi * 40.0),
+        "s",
+        "force-motor time constant (0 = no lag)",
+    )?;
+    let v_max = p.non_negative("v_max", 0.0, "m/s", "spool rate limit (0 = none)")?;
     let mut spec = BlockSpec::new()
-        .input_lagged("u", Quantity::Voltage)
-        .output("xv", Quantity::Position);
+        .input_lagged("u", Quantity::Voltage, "force-motor drive voltage")
+        .output("xv", Quantity::Position, "spool position");
     if tau_p > 0.0 {
         spec = spec.state("f", Quantity::Position);
     }

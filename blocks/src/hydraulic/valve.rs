@@ -51,22 +51,25 @@ pub fn bridge(law: &OrificeLaw, a: EdgeAreas, ps: f64, pt: f64, pa: f64, pb: f64
 }
 
 fn bridge_ports(spec: BlockSpec) -> BlockSpec {
-    spec.input("ps", Quantity::Pressure)
-        .input("pt", Quantity::Pressure)
-        .input("pa", Quantity::Pressure)
-        .input("pb", Quantity::Pressure)
-        .output("qa", Quantity::Flow)
-        .output("qb", Quantity::Flow)
-        .output("qp", Quantity::Flow)
-        .output("qt", Quantity::Flow)
+    spec.input("ps", Quantity::Pressure, "supply pressure at port P")
+        .input("pt", Quantity::Pressure, "return pressure at port T")
+        .input("pa", Quantity::Pressure, "pressure in line A")
+        .input("pb", Quantity::Pressure, "pressure in line B")
+        .output("qa", Quantity::Flow, "flow into line A")
+        .output("qb", Quantity::Flow, "flow into line B")
+        .output("qp", Quantity::Flow, "flow drawn from P")
+        .output("qt", Quantity::Flow, "flow into T")
+}
+
+/// The bridge's port pressures `(ps, pt, pa, pb)`, inputs 1 to 4 of every 4/3 valve.
+#[inline(always)]
+fn bridge_pressures(u: &[f64]) -> (f64, f64, f64, f64) {
+    (u[1], u[2], u[3], u[4])
 }
 
 // ---------------------------------------------------------------------------------------
 
 /// Four-way spool valve driven by the spool position (the DDV's metering bridge).
-///
-/// Ports: inputs `xv` [m], `ps`, `pt`, `pa`, `pb` [Pa] (all direct); outputs `qa`, `qb`
-/// (flow into lines A and B), `qp` (drawn from P), `qt` (into T) [m^3/s].
 ///
 /// Edge areas with `lap = x_ul - x_ol`:
 /// `A_PA = A_BT = w max(xv + lap, 0)`, `A_PB = A_AT = w max(lap - xv, 0)`;
@@ -75,9 +78,6 @@ fn bridge_ports(spec: BlockSpec) -> BlockSpec {
 /// `spool_overlap` (dead zone), `x_ul` effects.md `spool_underlap` (null leakage).
 /// `re_t > 0` selects the Reynolds-dependent Cd of effects.md `laminar_orifice`
 /// (Di Rito seed 003) with `Re = 2 rho |Q| / (mu w)`, each edge solved implicitly.
-///
-/// Parameters: `cd` 0.67, `w` 4e-3 m (area gradient), `rho` 850 kg/m^3, `dp_tr` 1e3 Pa,
-/// `x_ol` 0 m, `x_ul` 0 m (not both nonzero), `re_t` 0 (0 = turbulent), `mu` 0.0128 Pa s.
 pub struct FourWayValve {
     law: OrificeLaw,
     w: f64,
@@ -88,6 +88,7 @@ impl Block for FourWayValve {
     #[inline(always)]
     fn outputs(&self, io: &Io, y: &mut [f64]) {
         let xv = io.u[0];
+        let (ps, pt, pa, pb) = bridge_pressures(io.u);
         let open_ab = self.w * (xv + self.lap).max(0.0);
         let open_ba = self.w * (self.lap - xv).max(0.0);
         let a = EdgeAreas {
@@ -96,23 +97,33 @@ impl Block for FourWayValve {
             pb: open_ba,
             at: open_ba,
         };
-        bridge(&self.law, a, io.u[1], io.u[2], io.u[3], io.u[4], y);
+        bridge(&self.law, a, ps, pt, pa, pb, y);
     }
 }
 
 fn build_four_way(p: &Params) -> ParamResult<Built> {
     let (cd, rho, dp_tr) = edge_params(p)?;
-    let w = p.positive("w", 4e-3)?;
-    let x_ol = p.non_negative("x_ol", 0.0)?;
-    let x_ul = p.non_negative("x_ul", 0.0)?;
+    let w = p.positive(
+        "w",
+        4e-3,
+        "m",
+        "area gradient (opening area per spool travel)",
+    )?;
+    let x_ol = p.non_negative("x_ol", 0.0, "m", "spool overlap (dead zone)")?;
+    let x_ul = p.non_negative("x_ul", 0.0, "m", "spool underlap (null leakage)")?;
     if x_ol > 0.0 && x_ul > 0.0 {
         return Err(ParamError::new(
             "x_ul",
             "a spool has either overlap (x_ol) or underlap (x_ul), not both: set one to 0",
         ));
     }
-    let re_t = p.non_negative("re_t", 0.0)?;
-    let mu = p.positive("mu", 0.0128)?;
+    let re_t = p.non_negative(
+        "re_t",
+        0.0,
+        "1",
+        "transition Reynolds number of a Reynolds-dependent Cd (0 = constant Cd)",
+    )?;
+    let mu = p.positive("mu", 0.0128, "Pa s", "dynamic viscosity (re_t > 0)")?;
     let law = if re_t > 0.0 {
         Law::Reynolds {
             re_t,
@@ -121,7 +132,7 @@ fn build_four_way(p: &Params) -> ParamResult<Built> {
     } else {
         Law::Turbulent
     };
-    let spec = bridge_ports(BlockSpec::new().input("xv", Quantity::Position));
+    let spec = bridge_ports(BlockSpec::new().input("xv", Quantity::Position, "spool position"));
     Ok(Built::new(
         spec,
         FourWayValve {
@@ -142,19 +153,13 @@ pub const FOUR_WAY_VALVE: BlockKind = BlockKind {
 
 // ---------------------------------------------------------------------------------------
 
-/// 4/3 directional (switching) valve with a first-order spool travel.
-///
-/// Ports: inputs `s` [1] (command -1 = P->B/A->T, 0 = centre, +1 = P->A/B->T; clamped to
-/// [-1, 1]; lagged), `ps`, `pt`, `pa`, `pb` [Pa] (direct); outputs `qa`, `qb`, `qp`, `qt`
-/// [m^3/s] as [`bridge`], `xs` [1] (normalised spool position). State: `xs`.
+/// 4/3 directional (switching) valve with a first-order spool travel. The command `s`
+/// is -1 for P->B/A->T, 0 for the centre and +1 for P->A/B->T, clamped to [-1, 1].
 ///
 /// `tau ds/dt = clamp(s, -1, 1) - xs`; with `o = 1 - |xs|` the centre opening,
 /// `A_PA = A_BT = a_max max(xs, 0) + c_p a_max o`, `A_PB = A_AT = a_max max(-xs, 0) + ...`
 /// where the centre type sets which edges are open at rest: `closed` (none), `open` (all
 /// four) or `float` (A->T and B->T). Edge flows by the shared orifice law.
-///
-/// Parameters: `cd` 0.67, `rho` 850, `dp_tr` 1e3 Pa, `a_max` 1e-5 m^2 (fully open edge),
-/// `tau` 0.01 s (switching time constant, > 0), `center` "closed", `xs0` 0.
 pub struct DirectionalValve43 {
     law: OrificeLaw,
     a_max: f64,
@@ -170,6 +175,7 @@ impl Block for DirectionalValve43 {
     }
     #[inline(always)]
     fn outputs(&self, io: &Io, y: &mut [f64]) {
+        let (ps, pt, pa, pb) = bridge_pressures(io.u);
         let xs = io.x[0].clamp(-1.0, 1.0);
         let o = 1.0 - xs.abs();
         let pos = self.a_max * xs.max(0.0);
@@ -180,28 +186,41 @@ impl Block for DirectionalValve43 {
             at: neg + self.centre_t * self.a_max * o,
             bt: pos + self.centre_t * self.a_max * o,
         };
-        bridge(&self.law, a, io.u[1], io.u[2], io.u[3], io.u[4], y);
+        bridge(&self.law, a, ps, pt, pa, pb, y);
         y[4] = io.x[0];
     }
     #[inline(always)]
     fn derivatives(&self, io: &Io, dx: &mut [f64]) {
-        dx[0] = (io.u[0].clamp(-1.0, 1.0) - io.x[0]) / self.tau;
+        let (s, xs) = (io.u[0], io.x[0]);
+        dx[0] = (s.clamp(-1.0, 1.0) - xs) / self.tau;
     }
 }
 
 fn build_dir43(p: &Params) -> ParamResult<Built> {
     let (cd, rho, dp_tr) = edge_params(p)?;
-    let a_max = p.positive("a_max", 1e-5)?;
-    let tau = p.positive("tau", 0.01)?;
-    let center = p.choice("center", "closed", &["closed", "open", "float"])?;
-    let xs0 = p.number_in("xs0", 0.0, -1.0, 1.0)?;
+    let a_max = p.positive("a_max", 1e-5, "m^2", "area of a fully open edge")?;
+    let tau = p.positive("tau", 0.01, "s", "switching time constant")?;
+    let center = p.choice(
+        "center",
+        "closed",
+        &["closed", "open", "float"],
+        "edges open at the centre: closed (none), open (all), float (A->T, B->T)",
+    )?;
+    let xs0 = p.number_in(
+        "xs0",
+        0.0,
+        (-1.0, 1.0),
+        "1",
+        "initial normalised spool position",
+    )?;
     let (centre_p, centre_t) = match center.as_str() {
         "open" => (1.0, 1.0),
         "float" => (0.0, 1.0),
         _ => (0.0, 0.0),
     };
-    let spec = bridge_ports(BlockSpec::new().input_lagged("s", Quantity::Signal))
-        .output("xs", Quantity::Signal)
+    let command = "switching command: -1 P->B/A->T, 0 centre, +1 P->A/B->T";
+    let spec = bridge_ports(BlockSpec::new().input_lagged("s", Quantity::Signal, command))
+        .output("xs", Quantity::Signal, "normalised spool position")
         .state("xs", Quantity::Signal);
     Ok(Built::new(
         spec,
@@ -226,11 +245,8 @@ pub const DIRECTIONAL_VALVE_43: BlockKind = BlockKind {
 // ---------------------------------------------------------------------------------------
 
 /// Hopsan-style 4/3 servo valve (Hopsan `Hydraulic43Valve`, anchors/hopsan/README.md):
-/// the four-way bridge with its own second-order spool.
-///
-/// Ports: inputs `xv_ref` [1] (normalised spool command -1..1, lagged), `ps`, `pt`, `pa`,
-/// `pb` [Pa] (direct); outputs `qa`, `qb`, `qp`, `qt` [m^3/s] as [`bridge`], `xv` [m]
-/// (actual spool position). States: spool position and velocity.
+/// the four-way bridge with its own second-order spool (states: its position and
+/// velocity).
 ///
 /// Spool: target `x_vmax clamp(xv_ref, -1, 1)` through
 /// `1 / (1 + (2 delta_h/omega_h) s + s^2/omega_h^2)`; output clamped to `+-x_vmax`.
@@ -238,12 +254,7 @@ pub const DIRECTIONAL_VALVE_43: BlockKind = BlockKind {
 /// `A_PA = f_pa pi d max(xv - x_pa, 0)`, `A_PB = f_pb pi d max(-xv - x_pb, 0)`,
 /// `A_AT = f_at pi d max(-xv - x_at, 0)`, `A_BT = f_bt pi d max(xv - x_bt, 0)`.
 /// Each edge uses the shared orifice law with `Cd = c_q` (Hopsan's exact square root,
-/// regularised by `dp_tr`).
-///
-/// Parameters (Hopsan names): `c_q` 0.67, `rho` 890 kg/m^3, `dp_tr` 1e3 Pa, `d` 0.01 m,
-/// `f_pa`, `f_pb`, `f_at`, `f_bt` 1 (fractions of the circumference, 0..1),
-/// `x_pa`, `x_pb`, `x_at`, `x_bt` 0 m, `x_vmax` 0.01 m, `omega_h` 200 rad/s,
-/// `delta_h` 1.
+/// regularised by `dp_tr`). The parameters keep Hopsan's names.
 pub struct ServoValve43 {
     law: OrificeLaw,
     grad: [f64; 4],
@@ -256,6 +267,7 @@ pub struct ServoValve43 {
 impl Block for ServoValve43 {
     #[inline(always)]
     fn outputs(&self, io: &Io, y: &mut [f64]) {
+        let (ps, pt, pa, pb) = bridge_pressures(io.u);
         let xv = io.x[0].clamp(-self.x_vmax, self.x_vmax);
         let a = EdgeAreas {
             pa: self.grad[0] * (xv - self.lap[0]).max(0.0),
@@ -263,36 +275,55 @@ impl Block for ServoValve43 {
             at: self.grad[2] * (-xv - self.lap[2]).max(0.0),
             bt: self.grad[3] * (xv - self.lap[3]).max(0.0),
         };
-        bridge(&self.law, a, io.u[1], io.u[2], io.u[3], io.u[4], y);
+        bridge(&self.law, a, ps, pt, pa, pb, y);
         y[4] = xv;
     }
     #[inline(always)]
     fn derivatives(&self, io: &Io, dx: &mut [f64]) {
-        let target = self.x_vmax * io.u[0].clamp(-1.0, 1.0);
+        let (xv_ref, xv, vv) = (io.u[0], io.x[0], io.x[1]);
+        let target = self.x_vmax * xv_ref.clamp(-1.0, 1.0);
         let w = self.omega_h;
-        dx[0] = io.x[1];
-        dx[1] = w * w * (target - io.x[0]) - 2.0 * self.delta_h * w * io.x[1];
+        dx[0] = vv;
+        dx[1] = w * w * (target - xv) - 2.0 * self.delta_h * w * vv;
     }
 }
 
 fn build_servo43(p: &Params) -> ParamResult<Built> {
-    let c_q = p.positive("c_q", 0.67)?;
-    let rho = p.positive("rho", 890.0)?;
-    let dp_tr = p.positive("dp_tr", 1e3)?;
-    let d = p.positive("d", 0.01)?;
+    let c_q = p.positive("c_q", 0.67, "1", "flow coefficient of every edge")?;
+    let rho = p.positive("rho", 890.0, "kg/m^3", "oil density")?;
+    let dp_tr = p.positive(
+        "dp_tr",
+        1e3,
+        "Pa",
+        "pressure drop where the law turns from laminar to turbulent",
+    )?;
+    let d = p.positive("d", 0.01, "m", "spool diameter")?;
     let mut grad = [0.0; 4];
-    for (g, name) in grad.iter_mut().zip(["f_pa", "f_pb", "f_at", "f_bt"]) {
-        *g = p.number_in(name, 1.0, 0.0, 1.0)? * std::f64::consts::PI * d;
+    let fractions = [
+        ("f_pa", "fraction of the circumference opening P->A"),
+        ("f_pb", "fraction of the circumference opening P->B"),
+        ("f_at", "fraction of the circumference opening A->T"),
+        ("f_bt", "fraction of the circumference opening B->T"),
+    ];
+    for (g, (name, about)) in grad.iter_mut().zip(fractions) {
+        *g = p.number_in(name, 1.0, (0.0, 1.0), "1", about)? * std::f64::consts::PI * d;
     }
     let mut lap = [0.0; 4];
-    for (l, name) in lap.iter_mut().zip(["x_pa", "x_pb", "x_at", "x_bt"]) {
-        *l = p.number(name, 0.0)?;
+    let laps = [
+        ("x_pa", "overlap of edge P->A (< 0: underlap)"),
+        ("x_pb", "overlap of edge P->B (< 0: underlap)"),
+        ("x_at", "overlap of edge A->T (< 0: underlap)"),
+        ("x_bt", "overlap of edge B->T (< 0: underlap)"),
+    ];
+    for (l, (name, about)) in lap.iter_mut().zip(laps) {
+        *l = p.number(name, 0.0, "m", about)?;
     }
-    let x_vmax = p.positive("x_vmax", 0.01)?;
-    let omega_h = p.positive("omega_h", 200.0)?;
-    let delta_h = p.positive("delta_h", 1.0)?;
-    let spec = bridge_ports(BlockSpec::new().input_lagged("xv_ref", Quantity::Signal))
-        .output("xv", Quantity::Position)
+    let x_vmax = p.positive("x_vmax", 0.01, "m", "largest spool displacement")?;
+    let omega_h = p.positive("omega_h", 200.0, "rad/s", "spool natural frequency")?;
+    let delta_h = p.positive("delta_h", 1.0, "1", "spool damping ratio")?;
+    let command = "normalised spool command, -1..1";
+    let spec = bridge_ports(BlockSpec::new().input_lagged("xv_ref", Quantity::Signal, command))
+        .output("xv", Quantity::Position, "spool position")
         .state("xv", Quantity::Position)
         .state("vv", Quantity::Velocity);
     Ok(Built::new(

@@ -8,12 +8,9 @@ use servoscope_engine::{Block, BlockKind, BlockSpec, Built, Io, ParamResult, Par
 ///
 /// `dp/dt = beta_eff(p) / V * (q1 + ... + qN)`
 ///
-/// Ports: inputs `q1`..`qN` [m^3/s] (flows into the node, lagged; N = `inputs`); output
-/// `p` [Pa]. State `p`.
-/// Parameters: `inputs` 2 (>= 1), `volume` 1e-4 m^3 (> 0), `beta` 1.2e9 Pa, `p0` 0 Pa,
-/// `eps` 0 (air fraction, 0..1), `p_min` -1e30 Pa (cavitation floor, `<= -1e30` = none:
-/// the output is floored at `p_min`; below it the state integrates on and stands for the
-/// vapour volume `V (p_min - p) / beta` that must refill first, as in the cylinder).
+/// Cavitation: the output is floored at `p_min`; below it the state integrates on and
+/// stands for the vapour volume `V (p_min - p) / beta` that must refill first, as in the
+/// cylinder.
 pub struct Volume {
     v: f64,
     beta: f64,
@@ -39,21 +36,32 @@ impl Block for Volume {
 const INPUT_NAMES: [&str; 8] = ["q1", "q2", "q3", "q4", "q5", "q6", "q7", "q8"];
 
 fn build(p: &Params) -> ParamResult<Built> {
-    let n = p.count("inputs", 2, 1)?;
-    let v = p.positive("volume", 1e-4)?;
-    let beta = p.positive("beta", 1.2e9)?;
-    let p0 = p.number("p0", 0.0)?;
-    let eps = p.number_in("eps", 0.0, 0.0, 1.0)?;
-    let p_min = p.number("p_min", -1e30)?;
+    let n = p.count("inputs", 2, 1, "number of flows into the node")?;
+    let v = p.positive("volume", 1e-4, "m^3", "node volume")?;
+    let beta = p.positive("beta", 1.2e9, "Pa", "oil bulk modulus")?;
+    let p0 = p.number("p0", 0.0, "Pa", "initial pressure")?;
+    let eps = p.number_in(
+        "eps",
+        0.0,
+        (0.0, 1.0),
+        "1",
+        "volume fraction of entrained air",
+    )?;
+    let p_min = p.number(
+        "p_min",
+        -1e30,
+        "Pa",
+        "cavitation floor of the pressure (<= -1e30: none)",
+    )?;
     let mut spec = BlockSpec::new();
     for k in 0..n {
         spec = match INPUT_NAMES.get(k) {
-            Some(name) => spec.input_lagged(*name, Quantity::Flow),
-            None => spec.input_lagged(format!("q{}", k + 1), Quantity::Flow),
+            Some(name) => spec.input_lagged(*name, Quantity::Flow, "flow into the node"),
+            None => spec.input_lagged(format!("q{}", k + 1), Quantity::Flow, "flow into the node"),
         };
     }
     let spec = spec
-        .output("p", Quantity::Pressure)
+        .output("p", Quantity::Pressure, "node pressure")
         .state("p", Quantity::Pressure);
     Ok(Built::new(
         spec,

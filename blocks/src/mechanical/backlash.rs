@@ -9,10 +9,6 @@ use servoscope_engine::{Block, BlockKind, BlockSpec, Built, Io, ParamResult, Par
 ///
 /// `dx_out/dt = dz(x_in - x_out) / tau`,
 /// `dz(e) = e - play (e > play), 0 (|e| <= play), e + play (e < -play)`
-///
-/// Ports: input `x_in` [m] (lagged); output `x_out` [m]. State `x_out`.
-/// Parameters: `play` 1e-4 m (>= 0, half-width of the gap), `tau` 1e-4 s (> 0,
-/// following time constant), `x0` 0 m (initial output).
 pub struct BacklashLink {
     play: f64,
     tau: f64,
@@ -39,17 +35,18 @@ impl Block for BacklashLink {
         y[0] = io.x[0];
     }
     fn derivatives(&self, io: &Io, dx: &mut [f64]) {
-        dx[0] = dead_zone(io.u[0] - io.x[0], self.play) / self.tau;
+        let (x_in, x_out) = (io.u[0], io.x[0]);
+        dx[0] = dead_zone(x_in - x_out, self.play) / self.tau;
     }
 }
 
 fn build(p: &Params) -> ParamResult<Built> {
-    let play = p.non_negative("play", 1e-4)?;
-    let tau = p.positive("tau", 1e-4)?;
-    let x0 = p.number("x0", 0.0)?;
+    let play = p.non_negative("play", 1e-4, "m", "half-width of the gap")?;
+    let tau = p.positive("tau", 1e-4, "s", "following time constant")?;
+    let x0 = p.number("x0", 0.0, "m", "initial driven position")?;
     let spec = BlockSpec::new()
-        .input_lagged("x_in", Quantity::Position)
-        .output("x_out", Quantity::Position)
+        .input_lagged("x_in", Quantity::Position, "driver position")
+        .output("x_out", Quantity::Position, "driven position")
         .state("x_out", Quantity::Position);
     Ok(Built::new(spec, BacklashLink { play, tau, x0 }))
 }

@@ -7,9 +7,7 @@ use servoscope_engine::{Block, BlockKind, BlockSpec, Built, Io, ParamResult, Par
 ///
 /// `F_f = (Fc + (Fs - Fc) exp(-(v/vs)^2)) tanh(v / v_eps) + b v`
 ///
-/// Ports: input `v` [m/s] (direct); output `f` [N] (sign of v: subtract it from the
-/// driving force). Parameters: `fc` 100 N, `fs` 150 N, `vs` 5e-3 m/s, `v_eps` 1e-5 m/s,
-/// `b` 0 N s/m (viscous part).
+/// The force has the sign of `v`: subtract it from the driving force.
 pub struct Friction {
     curve: Stribeck,
     b: f64,
@@ -24,10 +22,10 @@ impl Block for Friction {
 
 fn build_friction(p: &Params) -> ParamResult<Built> {
     let curve = read_stribeck(p)?;
-    let b = p.non_negative("b", 0.0)?;
+    let b = p.non_negative("b", 0.0, "N s/m", "viscous friction coefficient")?;
     let spec = BlockSpec::new()
-        .input("v", Quantity::Velocity)
-        .output("f", Quantity::Force);
+        .input("v", Quantity::Velocity, "sliding velocity")
+        .output("f", Quantity::Force, "friction force, sign of v");
     Ok(Built::new(spec, Friction { curve, b }))
 }
 
@@ -41,12 +39,8 @@ pub const FRICTION: BlockKind = BlockKind {
 /// LuGre dynamic friction (effects.md `lugre_friction`; Hussain eqs. 3.3-3.5, seed 000):
 ///
 /// `dz/dt = v - sigma0 |v| z / g(v)`, `g(v) = Fc + (Fs - Fc) exp(-(v/vs)^2)`,
-/// `F_f = sigma0 z + sigma1 dz/dt + b v`
-///
-/// Ports: input `v` [m/s] (direct: `dz/dt` enters the force); output `f` [N]. State `z`
-/// [m] (bristle deflection). Parameters: `fc` 100 N, `fs` 150 N (both > 0), `vs` 5e-3
-/// m/s, `v_eps` 1e-5 (unused by LuGre, shared with the Stribeck map), `sigma0` 1e6 N/m,
-/// `m` 20 kg (only for the default of `sigma1`), `sigma1` sqrt(sigma0 m) N s/m, `b` 0.
+/// `F_f = sigma0 z + sigma1 dz/dt + b v` (state `z`: the bristle deflection; `v_eps` is
+/// read with the Stribeck curve but unused by LuGre).
 pub struct LuGreFriction {
     lugre: LuGre,
     b: f64,
@@ -55,21 +49,28 @@ pub struct LuGreFriction {
 impl Block for LuGreFriction {
     fn outputs(&self, io: &Io, y: &mut [f64]) {
         let v = io.u[0];
-        y[0] = self.lugre.eval(v, io.x[0]).0 + self.b * v;
+        let z = io.x[0];
+        y[0] = self.lugre.eval(v, z).0 + self.b * v;
     }
     fn derivatives(&self, io: &Io, dx: &mut [f64]) {
-        dx[0] = self.lugre.eval(io.u[0], io.x[0]).1;
+        let (v, z) = (io.u[0], io.x[0]);
+        dx[0] = self.lugre.eval(v, z).1;
     }
 }
 
 fn build_lugre(p: &Params) -> ParamResult<Built> {
     let curve = read_stribeck(p)?;
-    let m = p.positive("m", 20.0)?;
+    let m = p.positive(
+        "m",
+        20.0,
+        "kg",
+        "moving mass (only for the default of sigma1)",
+    )?;
     let lugre = read_lugre(p, curve, m, true)?;
-    let b = p.non_negative("b", 0.0)?;
+    let b = p.non_negative("b", 0.0, "N s/m", "viscous friction coefficient")?;
     let spec = BlockSpec::new()
-        .input("v", Quantity::Velocity)
-        .output("f", Quantity::Force)
+        .input("v", Quantity::Velocity, "sliding velocity")
+        .output("f", Quantity::Force, "friction force")
         .state("z", Quantity::Position);
     Ok(Built::new(spec, LuGreFriction { lugre, b }))
 }

@@ -72,15 +72,8 @@ const CONTACT_TOL: f64 = 1e-10;
 /// force itself; when it reverses the rod is released. No chattering: the held rod has
 /// no dynamics.
 ///
-/// Ports: inputs `f` [N] (actuator force on the rod), `f_ext` [N] (external load, +x),
-/// both lagged; outputs `x` [m], `v` [m/s] of the rod. States `x`, `v` (+ `x_load`,
-/// `v_load` if compliant, + `z` for LuGre); 1 discrete state (stop mode); 2 zero
-/// crossings when a stop exists.
-///
-/// Parameters: `m` 20 kg, `b` 800 N s/m, `x0` 0 m, `friction` "none", `fc` 100 N, `fs`
-/// 150 N, `vs` 5e-3 m/s, `v_eps` 1e-5 m/s, `sigma0` 1e6 N/m, `sigma1` sqrt(sigma0 m),
-/// `k_a` 0 N/m, `rod_fraction` 0.1, `zeta_a` 0.05, `play` 0 m, `x_min` -1e30 m,
-/// `x_max` 1e30 m.
+/// States `x`, `v` (+ `x_load`, `v_load` if compliant, + `z` for LuGre); 1 discrete
+/// state (stop mode); 2 zero crossings when a stop exists.
 pub struct Mass {
     /// Rigid: the whole mass; compliant: the rod mass.
     m_rod: f64,
@@ -219,36 +212,76 @@ impl Block for Mass {
     }
 }
 
-fn build(p: &Params) -> ParamResult<Built> {
-    let m = p.positive("m", 20.0)?;
-    let b = p.non_negative("b", 800.0)?;
-    let x0 = p.number("x0", 0.0)?;
-    let kind = p.choice("friction", "none", &["none", "stribeck", "lugre"])?;
-    let curve = read_stribeck(p)?;
-    let lugre = read_lugre(p, curve, m, kind == "lugre")?;
-    let k_a = p.non_negative("k_a", 0.0)?;
-    let rod_fraction = p.number_in("rod_fraction", 0.1, 0.0, 1.0)?;
-    let zeta_a = p.non_negative("zeta_a", 0.05)?;
-    let play = p.non_negative("play", 0.0)?;
-    let x_min = p.number("x_min", -NO_STOP)?;
-    let x_max = p.number("x_max", NO_STOP)?;
-
-    let x_min = (x_min > -NO_STOP).then_some(x_min);
-    let x_max = (x_max < NO_STOP).then_some(x_max);
-    if let (Some(lo), Some(hi)) = (x_min, x_max) {
+/// The end stops given as `(name, value)` (`|value| >= 1e30` = none), checked to be
+/// ordered around the initial position `x0`.
+pub(crate) fn end_stops(
+    (lo_name, lo): (&str, f64),
+    (hi_name, hi): (&str, f64),
+    (x0_name, x0): (&str, f64),
+) -> ParamResult<(Option<f64>, Option<f64>)> {
+    let lo = (lo > -NO_STOP).then_some(lo);
+    let hi = (hi < NO_STOP).then_some(hi);
+    if let (Some(lo), Some(hi)) = (lo, hi) {
         if lo >= hi {
             return Err(ParamError::new(
-                "x_max",
-                format!("must be > x_min = {lo}, got {hi}"),
+                hi_name,
+                format!("must be > {lo_name} = {lo}, got {hi}"),
             ));
         }
     }
-    if x_min.is_some_and(|lo| x0 < lo) || x_max.is_some_and(|hi| x0 > hi) {
+    if lo.is_some_and(|lo| x0 < lo) || hi.is_some_and(|hi| x0 > hi) {
         return Err(ParamError::new(
-            "x0",
-            "must lie between the end stops x_min and x_max",
+            x0_name,
+            format!("must lie between the end stops {lo_name} and {hi_name}"),
         ));
     }
+    Ok((lo, hi))
+}
+
+impl Mass {
+    /// A rigid body without friction: `m dv/dt = f + f_ext - b v`, with optional stops
+    /// (the rotational inertia is this body with angle, speed and torques).
+    pub(crate) fn rigid(m: f64, b: f64, x0: f64, stops: (Option<f64>, Option<f64>)) -> Mass {
+        Mass {
+            m_rod: m,
+            m_load: 0.0,
+            b,
+            friction: Friction::None,
+            link: None,
+            x0,
+            x_min: stops.0,
+            x_max: stops.1,
+            iz: 2,
+        }
+    }
+}
+
+fn build(p: &Params) -> ParamResult<Built> {
+    let m = p.positive("m", 20.0, "kg", "moving mass (piston, rod and load)")?;
+    let b = p.non_negative("b", 800.0, "N s/m", "viscous friction coefficient")?;
+    let x0 = p.number("x0", 0.0, "m", "initial position")?;
+    let kind = p.choice(
+        "friction",
+        "none",
+        &["none", "stribeck", "lugre"],
+        "friction on the rod: none, stribeck or lugre",
+    )?;
+    let curve = read_stribeck(p)?;
+    let lugre = read_lugre(p, curve, m, kind == "lugre")?;
+    let k_a = p.non_negative("k_a", 0.0, "N/m", "attachment stiffness (0 = rigid)")?;
+    let rod_fraction = p.number_in(
+        "rod_fraction",
+        0.1,
+        (0.0, 1.0),
+        "1",
+        "share of the mass on the rod side of a compliant attachment",
+    )?;
+    let zeta_a = p.non_negative("zeta_a", 0.05, "1", "damping ratio of the attachment")?;
+    let play = p.non_negative("play", 0.0, "m", "half-width of the attachment's play")?;
+    let x_min = p.number("x_min", -NO_STOP, "m", "lower end stop (<= -1e30: none)")?;
+    let x_max = p.number("x_max", NO_STOP, "m", "upper end stop (>= 1e30: none)")?;
+
+    let (x_min, x_max) = end_stops(("x_min", x_min), ("x_max", x_max), ("x0", x0))?;
     let k_a = if play > 0.0 && k_a == 0.0 {
         BACKLASH_K
     } else {
@@ -282,10 +315,14 @@ fn build(p: &Params) -> ParamResult<Built> {
     };
 
     let mut spec = BlockSpec::new()
-        .input_lagged("f", Quantity::Force)
-        .input_lagged("f_ext", Quantity::Force)
-        .output("x", Quantity::Position)
-        .output("v", Quantity::Velocity)
+        .input_lagged("f", Quantity::Force, "actuator force on the rod")
+        .input_lagged(
+            "f_ext",
+            Quantity::Force,
+            "external load force, positive along +x",
+        )
+        .output("x", Quantity::Position, "rod position")
+        .output("v", Quantity::Velocity, "rod velocity")
         .state("x", Quantity::Position)
         .state("v", Quantity::Velocity)
         .discrete_states(1);

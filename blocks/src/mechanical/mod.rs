@@ -10,6 +10,7 @@ use servoscope_engine::{ParamError, ParamResult, Params, Registry};
 pub mod backlash;
 pub mod friction;
 pub mod mass;
+pub mod rotational;
 pub mod spring;
 
 /// Stribeck static friction curve (effects.md `stribeck_friction`):
@@ -59,18 +60,23 @@ impl LuGre {
 
 /// Reads `fc`, `fs`, `vs`, `v_eps`.
 pub(crate) fn read_stribeck(p: &Params) -> ParamResult<Stribeck> {
-    let fc = p.non_negative("fc", 100.0)?;
-    let fs = p.non_negative("fs", 150.0)?;
-    let vs = p.positive("vs", 5e-3)?;
-    let v_eps = p.positive("v_eps", 1e-5)?;
+    let fc = p.non_negative("fc", 100.0, "N", "Coulomb friction force")?;
+    let fs = p.non_negative("fs", 150.0, "N", "static (breakaway) friction force")?;
+    let vs = p.positive("vs", 5e-3, "m/s", "Stribeck velocity")?;
+    let v_eps = p.positive("v_eps", 1e-5, "m/s", "regularisation velocity of the sign")?;
     Ok(Stribeck { fc, fs, vs, v_eps })
 }
 
 /// Reads `sigma0`, `sigma1` (default `sqrt(sigma0 m)`) on top of a Stribeck curve;
 /// `check` rejects a curve that reaches zero (LuGre divides by `g(v)`).
 pub(crate) fn read_lugre(p: &Params, curve: Stribeck, m: f64, check: bool) -> ParamResult<LuGre> {
-    let sigma0 = p.positive("sigma0", 1e6)?;
-    let sigma1 = p.non_negative("sigma1", (sigma0 * m).sqrt())?;
+    let sigma0 = p.positive("sigma0", 1e6, "N/m", "LuGre bristle stiffness")?;
+    let sigma1 = p.non_negative(
+        "sigma1",
+        (sigma0 * m).sqrt(),
+        "N s/m",
+        "LuGre bristle damping (default: sqrt(sigma0 m))",
+    )?;
     if check && curve.fc.min(curve.fs) <= 0.0 {
         return Err(ParamError::new(
             if curve.fc <= 0.0 { "fc" } else { "fs" },
@@ -92,4 +98,8 @@ pub fn register(r: &mut Registry) {
     r.add(friction::FRICTION);
     r.add(friction::LUGRE_FRICTION);
     r.add(backlash::BACKLASH_LINK);
+    r.add(rotational::INERTIA);
+    r.add(rotational::TORSION_SPRING);
+    r.add(rotational::GEAR);
+    r.add(rotational::TORQUE_SOURCE);
 }

@@ -4,9 +4,6 @@ use servoscope_engine::{Block, BlockKind, BlockSpec, Built, Io, ParamResult, Par
 
 /// Linear spring: `f = k (x1 - x2) + f0` (tension positive: the force pulling point 1
 /// back towards point 2, i.e. to be subtracted on 1 and added on 2).
-///
-/// Ports: inputs `x1`, `x2` [m] (direct); output `f` [N].
-/// Parameters: `k` 1e5 N/m (>= 0), `f0` 0 N (preload).
 pub struct Spring {
     k: f64,
     f0: f64,
@@ -14,17 +11,22 @@ pub struct Spring {
 
 impl Block for Spring {
     fn outputs(&self, io: &Io, y: &mut [f64]) {
-        y[0] = self.k * (io.u[0] - io.u[1]) + self.f0;
+        let (x1, x2) = (io.u[0], io.u[1]);
+        y[0] = self.k * (x1 - x2) + self.f0;
     }
 }
 
 fn build_spring(p: &Params) -> ParamResult<Built> {
-    let k = p.non_negative("k", 1e5)?;
-    let f0 = p.number("f0", 0.0)?;
+    let k = p.non_negative("k", 1e5, "N/m", "spring rate")?;
+    let f0 = p.number("f0", 0.0, "N", "preload")?;
     let spec = BlockSpec::new()
-        .input("x1", Quantity::Position)
-        .input("x2", Quantity::Position)
-        .output("f", Quantity::Force);
+        .input("x1", Quantity::Position, "position of point 1")
+        .input("x2", Quantity::Position, "position of point 2")
+        .output(
+            "f",
+            Quantity::Force,
+            "tension, pulling point 1 towards point 2",
+        );
     Ok(Built::new(spec, Spring { k, f0 }))
 }
 
@@ -36,24 +38,27 @@ pub const SPRING: BlockKind = BlockKind {
 };
 
 /// Linear viscous damper: `f = c (v1 - v2)` (same sign convention as [`Spring`]).
-///
-/// Ports: inputs `v1`, `v2` [m/s] (direct); output `f` [N]. Parameter: `c` 1e3 N s/m (>= 0).
 pub struct Damper {
     c: f64,
 }
 
 impl Block for Damper {
     fn outputs(&self, io: &Io, y: &mut [f64]) {
-        y[0] = self.c * (io.u[0] - io.u[1]);
+        let (v1, v2) = (io.u[0], io.u[1]);
+        y[0] = self.c * (v1 - v2);
     }
 }
 
 fn build_damper(p: &Params) -> ParamResult<Built> {
-    let c = p.non_negative("c", 1e3)?;
+    let c = p.non_negative("c", 1e3, "N s/m", "damping coefficient")?;
     let spec = BlockSpec::new()
-        .input("v1", Quantity::Velocity)
-        .input("v2", Quantity::Velocity)
-        .output("f", Quantity::Force);
+        .input("v1", Quantity::Velocity, "velocity of point 1")
+        .input("v2", Quantity::Velocity, "velocity of point 2")
+        .output(
+            "f",
+            Quantity::Force,
+            "damping force on point 1 (subtract), point 2 (add)",
+        );
     Ok(Built::new(spec, Damper { c }))
 }
 

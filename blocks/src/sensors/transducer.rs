@@ -15,10 +15,6 @@ use servoscope_engine::{Block, BlockSpec, Built, Io, ParamResult, Params};
 /// `n_k` is a standard normal number that depends only on `seed` and the sample index
 /// `k` (counter-based SplitMix64 + Box-Muller): white noise sampled and held at
 /// `noise_rate`, deterministic for a seed, with no state to carry.
-///
-/// Input `x`, output `y`, both [`quantity`, default "position"]. Params: `gain` = 1,
-/// `offset` = 0, `tau` = 0 s (>= 0), `noise` = 0 (std dev, >= 0), `noise_rate` = 1000 Hz
-/// (> 0), `seed` = 1, `quantum` = 0 (>= 0, 0 = none).
 pub struct Sensor {
     gain: f64,
     offset: f64,
@@ -47,28 +43,31 @@ impl Block for Sensor {
     #[inline(always)]
     fn derivatives(&self, io: &Io, dx: &mut [f64]) {
         if self.lag {
-            dx[0] = (io.u[0] - io.x[0]) / self.tau;
+            let (x, x_m) = (io.u[0], io.x[0]);
+            dx[0] = (x - x_m) / self.tau;
         }
     }
 }
 
 pub fn build(p: &Params) -> ParamResult<Built> {
-    let gain = p.number("gain", 1.0)?;
-    let offset = p.number("offset", 0.0)?;
-    let tau = p.non_negative("tau", 0.0)?;
-    let noise = p.non_negative("noise", 0.0)?;
-    let rate = p.positive("noise_rate", 1000.0)?;
+    let q = quantity(p, "quantity", "position", "quantity measured")?;
+    let gain = p.number("gain", 1.0, "1", "gain")?;
+    let offset = p.number("offset", 0.0, q.si_unit(), "offset")?;
+    let tau = p.non_negative("tau", 0.0, "s", "first-order lag time constant (0 = none)")?;
+    let noise = p.non_negative("noise", 0.0, q.si_unit(), "standard deviation of the noise")?;
+    let rate = p.positive("noise_rate", 1000.0, "Hz", "rate of the held noise samples")?;
     let seed = seed(p, "seed", 1)?;
-    let quantum = p.non_negative("quantum", 0.0)?;
-    let q = quantity(p, "quantity", "position")?;
+    let quantum = p.non_negative("quantum", 0.0, q.si_unit(), "resolution (0 = none)")?;
     let lag = tau > 0.0;
     let spec = if lag {
-        BlockSpec::new().input_lagged("x", q).state("x_m", q)
+        BlockSpec::new()
+            .input_lagged("x", q, "true value")
+            .state("x_m", q)
     } else {
-        BlockSpec::new().input("x", q)
+        BlockSpec::new().input("x", q, "true value")
     };
     Ok(Built::new(
-        spec.output("y", q),
+        spec.output("y", q, "measured value"),
         Sensor {
             gain,
             offset,

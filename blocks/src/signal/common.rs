@@ -10,9 +10,14 @@ pub fn quantity_names() -> [&'static str; 16] {
 
 /// Reads a quantity-name parameter (`"position"`, `"signal"`, ...). An unknown name gives
 /// a [`ParamError`] listing the valid names.
-pub fn quantity(p: &Params, name: &str, default: &str) -> ParamResult<Quantity> {
+pub fn quantity(
+    p: &Params,
+    name: &str,
+    default: &str,
+    description: &'static str,
+) -> ParamResult<Quantity> {
     let names = quantity_names();
-    let v = p.choice(name, default, &names)?;
+    let v = p.choice(name, default, &names, description)?;
     Quantity::from_name(&v).ok_or_else(|| {
         ParamError::new(
             name,
@@ -23,16 +28,43 @@ pub fn quantity(p: &Params, name: &str, default: &str) -> ParamResult<Quantity> 
 
 /// Reads `quantity` (input, default `default`) and `out` (output, default = input).
 pub fn in_out(p: &Params, default: &str) -> ParamResult<(Quantity, Quantity)> {
-    let q = quantity(p, "quantity", default)?;
-    let out = quantity(p, "out", q.name())?;
+    let q = quantity(p, "quantity", default, "quantity of the input")?;
+    let out = quantity(
+        p,
+        "out",
+        q.name(),
+        "quantity of the output (default: the input's)",
+    )?;
     Ok((q, out))
 }
 
-/// A lower/upper limit pair, unlimited by default. The defaults are shown as
+/// The unit of a factor that turns `den` into `num` (a gain's `k`): `"1"` for the same
+/// quantity, otherwise `num/den` in SI symbols.
+pub fn ratio_unit(num: Quantity, den: Quantity) -> String {
+    let group = |u: &str| {
+        if u.contains([' ', '/']) {
+            format!("({u})")
+        } else {
+            u.to_string()
+        }
+    };
+    match (num.si_unit(), den.si_unit()) {
+        _ if num == den => "1".into(),
+        (n, "1") => n.into(),
+        (n, d) => format!("{}/{}", group(n), group(d)),
+    }
+}
+
+/// A lower/upper limit pair in `unit`, unlimited by default. The defaults are shown as
 /// `-/+f64::MAX` (parameters must be finite) and mean "no limit".
-pub fn limits(p: &Params, lo: &str, hi: &str) -> ParamResult<(f64, f64)> {
-    let l = unbounded(p.number(lo, -f64::MAX)?);
-    let h = unbounded(p.number(hi, f64::MAX)?);
+pub fn limits(
+    p: &Params,
+    (lo, lo_about): (&str, &'static str),
+    (hi, hi_about): (&str, &'static str),
+    unit: &'static str,
+) -> ParamResult<(f64, f64)> {
+    let l = unbounded(p.number(lo, -f64::MAX, unit, lo_about)?);
+    let h = unbounded(p.number(hi, f64::MAX, unit, hi_about)?);
     if l > h {
         return Err(ParamError::new(
             lo,
@@ -59,8 +91,9 @@ pub fn increasing(
     name: &str,
     default: &[f64],
     min_len: usize,
+    (unit, description): (&'static str, &'static str),
 ) -> ParamResult<Vec<f64>> {
-    let v = p.list(name, default)?;
+    let v = p.list(name, default, unit, description)?;
     if v.len() < min_len {
         return Err(ParamError::new(
             name,
@@ -158,7 +191,7 @@ pub fn gaussian_at(seed: u64, k: u64) -> f64 {
 
 /// Reads a seed parameter (a whole number >= 0).
 pub fn seed(p: &Params, name: &str, default: usize) -> ParamResult<u64> {
-    Ok(p.count(name, default, 0)? as u64)
+    Ok(p.count(name, default, 0, "seed of the random generator")? as u64)
 }
 
 #[cfg(test)]

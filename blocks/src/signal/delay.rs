@@ -14,9 +14,6 @@ use servoscope_engine::{Block, BlockSpec, Built, Io, ParamError, ParamResult, Pa
 /// value; before anything is recorded it is `initial`. The input is then lagged (it does
 /// not enter the outputs at the same instant). A repeated time replaces the last sample;
 /// a time going backwards (a restarted run) clears the history.
-///
-/// Input `u`, output `y` [`quantity`]. Params: `delay` = 0 s (>= 0),
-/// `max_samples` = 100000 (>= 2), `initial` = 0, `quantity` = "signal".
 pub struct TransportDelay {
     delay: f64,
     initial: f64,
@@ -101,20 +98,30 @@ impl Block for TransportDelay {
 }
 
 pub fn build_transport_delay(p: &Params) -> ParamResult<Built> {
-    let delay = p.non_negative("delay", 0.0)?;
-    let max_samples = p.count("max_samples", 100_000, 2)?;
-    let initial = p.number("initial", 0.0)?;
-    let q = quantity(p, "quantity", "signal")?;
+    let q = quantity(
+        p,
+        "quantity",
+        "signal",
+        "quantity of the input and the output",
+    )?;
+    let delay = p.non_negative("delay", 0.0, "s", "time delay")?;
+    let max_samples = p.count("max_samples", 100_000, 2, "samples of history kept")?;
+    let initial = p.number(
+        "initial",
+        0.0,
+        q.si_unit(),
+        "output before anything is recorded",
+    )?;
     let (spec, cap) = if delay == 0.0 {
-        (BlockSpec::new().input("u", q), 0)
+        (BlockSpec::new().input("u", q, "input"), 0)
     } else {
         (
-            BlockSpec::new().input_lagged("u", q).every_step(),
+            BlockSpec::new().input_lagged("u", q, "input").every_step(),
             max_samples,
         )
     };
     Ok(Built::new(
-        spec.output("y", q),
+        spec.output("y", q, "the input delay seconds ago"),
         TransportDelay {
             delay,
             initial,
@@ -127,8 +134,7 @@ pub fn build_transport_delay(p: &Params) -> ParamResult<Built> {
 
 /// Zero-order hold: samples `u` at t = 0, T, 2T, ... and holds it, `y = u(kT)` for
 /// `kT <= t < (k+1)T`. The output at a hit is the input at that hit (direct input).
-/// Held value in `d[0]`. Input `u`, output `y` [`quantity`].
-/// Params: `sample_time` = 1e-3 s (> 0), `quantity` = "signal".
+/// Held value in `d[0]`.
 pub struct Zoh;
 
 impl Block for Zoh {
@@ -141,12 +147,17 @@ impl Block for Zoh {
 }
 
 pub fn build_zoh(p: &Params) -> ParamResult<Built> {
-    let ts = p.positive("sample_time", 1e-3)?;
-    let q = quantity(p, "quantity", "signal")?;
+    let ts = p.positive("sample_time", 1e-3, "s", "sample time")?;
+    let q = quantity(
+        p,
+        "quantity",
+        "signal",
+        "quantity of the input and the output",
+    )?;
     Ok(Built::new(
         BlockSpec::new()
-            .input("u", q)
-            .output("y", q)
+            .input("u", q, "input")
+            .output("y", q, "the input at the last sample hit")
             .discrete_states(1)
             .sampled(ts),
         Zoh,
@@ -154,8 +165,7 @@ pub fn build_zoh(p: &Params) -> ParamResult<Built> {
 }
 
 /// Unit delay `y(k) = u(k-1)` at sample time T (`z^-1`), `y(0) = x0`. Discrete states
-/// `[y, u(k-1)]`; the input only enters the update (lagged). Input `u`, output `y`
-/// [`quantity`]. Params: `sample_time` = 1e-3 s (> 0), `x0` = 0.
+/// `[y, u(k-1)]`; the input only enters the update (lagged).
 pub struct UnitDelay {
     x0: f64,
 }
@@ -175,13 +185,18 @@ impl Block for UnitDelay {
 }
 
 pub fn build_unit_delay(p: &Params) -> ParamResult<Built> {
-    let ts = p.positive("sample_time", 1e-3)?;
-    let x0 = p.number("x0", 0.0)?;
-    let q = quantity(p, "quantity", "signal")?;
+    let q = quantity(
+        p,
+        "quantity",
+        "signal",
+        "quantity of the input and the output",
+    )?;
+    let ts = p.positive("sample_time", 1e-3, "s", "sample time")?;
+    let x0 = p.number("x0", 0.0, q.si_unit(), "output before the first hit")?;
     Ok(Built::new(
         BlockSpec::new()
-            .input_lagged("u", q)
-            .output("y", q)
+            .input_lagged("u", q, "input")
+            .output("y", q, "the input one sample earlier")
             .discrete_states(2)
             .sampled(ts),
         UnitDelay { x0 },
@@ -190,7 +205,6 @@ pub fn build_unit_delay(p: &Params) -> ParamResult<Built> {
 
 /// Memory: `y` = the input at the last accepted solver step (`x0` before the first);
 /// breaks algebraic loops like Simulink's Memory block. Runs `EveryStep`, input lagged.
-/// Input `u`, output `y` [`quantity`]. Params: `x0` = 0.
 pub struct Memory {
     x0: f64,
 }
@@ -208,15 +222,20 @@ impl Block for Memory {
 }
 
 pub fn build_memory(p: &Params) -> ParamResult<Built> {
-    let x0 = p.number("x0", 0.0)?;
-    let q = quantity(p, "quantity", "signal")?;
+    let q = quantity(
+        p,
+        "quantity",
+        "signal",
+        "quantity of the input and the output",
+    )?;
+    let x0 = p.number("x0", 0.0, q.si_unit(), "output before the first step")?;
     if !x0.is_finite() {
         return Err(ParamError::new("x0", "must be finite"));
     }
     Ok(Built::new(
         BlockSpec::new()
-            .input_lagged("u", q)
-            .output("y", q)
+            .input_lagged("u", q, "input")
+            .output("y", q, "the input at the last accepted step")
             .discrete_states(1)
             .every_step(),
         Memory { x0 },

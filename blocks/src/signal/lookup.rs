@@ -4,8 +4,7 @@ use super::common::{bracket, in_out, increasing, interp1, quantity};
 use servoscope_engine::{Block, BlockSpec, Built, Io, ParamError, ParamResult, Params};
 
 /// 1-D lookup: `y = table(u)` by linear interpolation between `breakpoints` (strictly
-/// increasing), held at the end values outside them. Input `u` [`quantity`], output `y`
-/// [`out`]. Params: `breakpoints` = [0, 1], `values` = [0, 1] (same length).
+/// increasing), held at the end values outside them.
 pub struct Lookup1d {
     xs: Vec<f64>,
     ys: Vec<f64>,
@@ -18,8 +17,20 @@ impl Block for Lookup1d {
 }
 
 pub fn build_1d(p: &Params) -> ParamResult<Built> {
-    let xs = increasing(p, "breakpoints", &[0.0, 1.0], 1)?;
-    let ys = p.list("values", &[0.0, 1.0])?;
+    let (q, out) = in_out(p, "signal")?;
+    let xs = increasing(
+        p,
+        "breakpoints",
+        &[0.0, 1.0],
+        1,
+        (q.si_unit(), "input breakpoints, increasing"),
+    )?;
+    let ys = p.list(
+        "values",
+        &[0.0, 1.0],
+        out.si_unit(),
+        "output at each breakpoint",
+    )?;
     if ys.len() != xs.len() {
         return Err(ParamError::new(
             "values",
@@ -30,9 +41,10 @@ pub fn build_1d(p: &Params) -> ParamResult<Built> {
             ),
         ));
     }
-    let (q, out) = in_out(p, "signal")?;
     Ok(Built::new(
-        BlockSpec::new().input("u", q).output("y", out),
+        BlockSpec::new()
+            .input("u", q, "input")
+            .output("y", out, "interpolated value"),
         Lookup1d { xs, ys },
     ))
 }
@@ -40,8 +52,7 @@ pub fn build_1d(p: &Params) -> ParamResult<Built> {
 /// 2-D lookup: `y = table(u1, u2)` by bilinear interpolation; `u1` selects along `rows`,
 /// `u2` along `cols` (both strictly increasing, >= 2 entries), clamped at the edges.
 /// `table` has one row per entry of `rows`, one column per entry of `cols`.
-/// Inputs `u1` [`quantity`], `u2` [`quantity2`, default quantity]; output `y` [`out`].
-/// Params: `rows` = [0, 1], `cols` = [0, 1], `table` = [[0, 0], [0, 1]].
+/// `u1` has the quantity `quantity`, `u2` the quantity `quantity2`.
 pub struct Lookup2d {
     rows: Vec<f64>,
     cols: Vec<f64>,
@@ -62,9 +73,21 @@ impl Block for Lookup2d {
 }
 
 pub fn build_2d(p: &Params) -> ParamResult<Built> {
-    let rows = increasing(p, "rows", &[0.0, 1.0], 2)?;
-    let cols = increasing(p, "cols", &[0.0, 1.0], 2)?;
-    let t = p.table("table", &[vec![0.0, 0.0], vec![0.0, 1.0]])?;
+    let (q, out) = in_out(p, "signal")?;
+    let q2 = quantity(
+        p,
+        "quantity2",
+        q.name(),
+        "quantity of u2 (default: that of u1)",
+    )?;
+    let rows = increasing(p, "rows", &[0.0, 1.0], 2, (q.si_unit(), "u1 breakpoints"))?;
+    let cols = increasing(p, "cols", &[0.0, 1.0], 2, (q2.si_unit(), "u2 breakpoints"))?;
+    let t = p.table(
+        "table",
+        &[vec![0.0, 0.0], vec![0.0, 1.0]],
+        out.si_unit(),
+        "output, one row per entry of rows, one column per entry of cols",
+    )?;
     if t.len() != rows.len() {
         return Err(ParamError::new(
             "table",
@@ -89,13 +112,12 @@ pub fn build_2d(p: &Params) -> ParamResult<Built> {
         }
         table.extend_from_slice(row);
     }
-    let (q, out) = in_out(p, "signal")?;
-    let q2 = quantity(p, "quantity2", q.name())?;
+
     Ok(Built::new(
         BlockSpec::new()
-            .input("u1", q)
-            .input("u2", q2)
-            .output("y", out),
+            .input("u1", q, "row input")
+            .input("u2", q2, "column input")
+            .output("y", out, "interpolated value"),
         Lookup2d { rows, cols, table },
     ))
 }

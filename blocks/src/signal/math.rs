@@ -1,10 +1,9 @@
 //! Static arithmetic blocks.
 
-use super::common::{in_out, quantity};
+use super::common::{in_out, quantity, ratio_unit};
 use servoscope_engine::{Block, BlockSpec, Built, Io, ParamError, ParamResult, Params};
 
-/// Gain: `y = k u`. Input `u` [`quantity`], output `y` [`out`]. Params: `k` = 1,
-/// `quantity` = "signal", `out` = quantity.
+/// Gain: `y = k u`, possibly changing the quantity (`k` then in out/in units).
 pub struct Gain {
     k: f64,
 }
@@ -16,17 +15,18 @@ impl Block for Gain {
 }
 
 pub fn build_gain(p: &Params) -> ParamResult<Built> {
-    let k = p.number("k", 1.0)?;
     let (q, out) = in_out(p, "signal")?;
+    let k = p.number("k", 1.0, &ratio_unit(out, q), "gain")?;
     Ok(Built::new(
-        BlockSpec::new().input("u", q).output("y", out),
+        BlockSpec::new()
+            .input("u", q, "input")
+            .output("y", out, "k u"),
         Gain { k },
     ))
 }
 
 /// Sum: `y = s_1 u1 + s_2 u2 + ... + s_N uN` with `s_i` = +1 or -1 from the text `signs`
-/// ("+-" is `u1 - u2`; spaces and `|` are ignored). Inputs `u1`..`uN` and output `y`, all
-/// [`quantity`]. Params: `signs` = "++", `quantity` = "signal".
+/// ("+-" is `u1 - u2`; spaces and `|` are ignored).
 pub struct Sum {
     signs: Vec<f64>,
 }
@@ -42,8 +42,13 @@ impl Block for Sum {
 }
 
 pub fn build_sum(p: &Params) -> ParamResult<Built> {
-    let text = p.text("signs", "++")?;
-    let q = quantity(p, "quantity", "signal")?;
+    let text = p.text("signs", "++", "one sign per input, like \"+-\"")?;
+    let q = quantity(
+        p,
+        "quantity",
+        "signal",
+        "quantity of the inputs and the output",
+    )?;
     let mut signs = Vec::new();
     for c in text.chars() {
         match c {
@@ -65,17 +70,20 @@ pub fn build_sum(p: &Params) -> ParamResult<Built> {
         ));
     }
     let mut spec = BlockSpec::new();
-    for i in 0..signs.len() {
-        spec = spec.input(format!("u{}", i + 1), q);
+    for (i, s) in signs.iter().enumerate() {
+        let sign = if *s > 0.0 { "added" } else { "subtracted" };
+        spec = spec.input(format!("u{}", i + 1), q, format!("input {}, {sign}", i + 1));
     }
-    Ok(Built::new(spec.output("y", q), Sum { signs }))
+    Ok(Built::new(
+        spec.output("y", q, "the signed sum"),
+        Sum { signs },
+    ))
 }
 
 /// Product: `y = u1 op2 u2 op3 u3 ...` where each op is `*` or `/` from the text `ops`
 /// (its first character applies to u1 and must be `*`; "**" is `u1 u2`, "*/" is `u1 / u2`).
-/// Inputs `u1`..`uN`: `u1` [`quantity`], the others [`q2`, `q3`, ...] (default `quantity`);
-/// output `y` [`out`]. A zero divisor gives an infinite value, which the engine reports.
-/// Params: `ops` = "**", `quantity` = "signal", `q2`.. , `out` = quantity.
+/// Input `u1` has the quantity `quantity`, the others `q2`, `q3`, ... (default
+/// `quantity`). A zero divisor gives an infinite value, which the engine reports.
 pub struct Product {
     divide: Vec<bool>,
 }
@@ -95,7 +103,7 @@ impl Block for Product {
 }
 
 pub fn build_product(p: &Params) -> ParamResult<Built> {
-    let text = p.text("ops", "**")?;
+    let text = p.text("ops", "**", "one operator per input, * or /, the first *")?;
     let (q, out) = in_out(p, "signal")?;
     let mut divide = Vec::new();
     for c in text.chars() {
@@ -117,15 +125,24 @@ pub fn build_product(p: &Params) -> ParamResult<Built> {
             "needs at least one operation, like \"**\"",
         ));
     }
-    let mut spec = BlockSpec::new().input("u1", q);
-    for i in 1..divide.len() {
-        let qi = quantity(p, &format!("q{}", i + 1), q.name())?;
-        spec = spec.input(format!("u{}", i + 1), qi);
+    let mut spec = BlockSpec::new().input("u1", q, "input 1");
+    for (i, &div) in divide.iter().enumerate().skip(1) {
+        let qi = quantity(
+            p,
+            &format!("q{}", i + 1),
+            q.name(),
+            "quantity of this input",
+        )?;
+        let op = if div { "divides" } else { "multiplies" };
+        spec = spec.input(format!("u{}", i + 1), qi, format!("input {}, {op}", i + 1));
     }
-    Ok(Built::new(spec.output("y", out), Product { divide }))
+    Ok(Built::new(
+        spec.output("y", out, "the product"),
+        Product { divide },
+    ))
 }
 
-/// Absolute value: `y = |u|`. Input `u`, output `y`, both [`quantity`] (default "signal").
+/// Absolute value: `y = |u|`.
 pub struct Abs;
 
 impl Block for Abs {
@@ -135,17 +152,22 @@ impl Block for Abs {
 }
 
 pub fn build_abs(p: &Params) -> ParamResult<Built> {
-    let q = quantity(p, "quantity", "signal")?;
+    let q = quantity(
+        p,
+        "quantity",
+        "signal",
+        "quantity of the input and the output",
+    )?;
     Ok(Built::new(
-        BlockSpec::new().input("u", q).output("y", q),
+        BlockSpec::new()
+            .input("u", q, "input")
+            .output("y", q, "|u|"),
         Abs,
     ))
 }
 
 /// Sign: `y = +1` for `u > dead_band`, `-1` for `u < -dead_band`, 0 in between; with
 /// `width` > 0 the smooth sign `y = tanh(u / width)` (dead band then ignored).
-/// Input `u` [`quantity`, default "signal"], output `y` [`out`, default "signal"].
-/// Params: `dead_band` = 0 (>= 0), `width` = 0 (>= 0).
 pub struct Sign {
     dead_band: f64,
     width: f64,
@@ -167,12 +189,19 @@ impl Block for Sign {
 }
 
 pub fn build_sign(p: &Params) -> ParamResult<Built> {
-    let dead_band = p.non_negative("dead_band", 0.0)?;
-    let width = p.non_negative("width", 0.0)?;
-    let q = quantity(p, "quantity", "signal")?;
-    let out = quantity(p, "out", "signal")?;
+    let q = quantity(p, "quantity", "signal", "quantity of the input")?;
+    let out = quantity(p, "out", "signal", "quantity of the output")?;
+    let dead_band = p.non_negative("dead_band", 0.0, q.si_unit(), "half-width of the zero band")?;
+    let width = p.non_negative(
+        "width",
+        0.0,
+        q.si_unit(),
+        "smoothing width, y = tanh(u / width) (0 = sharp)",
+    )?;
     Ok(Built::new(
-        BlockSpec::new().input("u", q).output("y", out),
+        BlockSpec::new()
+            .input("u", q, "input")
+            .output("y", out, "sign of u"),
         Sign { dead_band, width },
     ))
 }

@@ -1,7 +1,7 @@
 //! Static and stateful nonlinearities.
 
-use super::common::{in_out, quantity};
-use servoscope_engine::{Block, BlockSpec, Built, Io, ParamError, ParamResult, Params};
+use super::common::{in_out, limits, quantity, ratio_unit};
+use servoscope_engine::{Block, BlockSpec, Built, Io, ParamError, ParamResult, Params, Quantity};
 
 fn ordered(lo_name: &str, lo: f64, hi_name: &str, hi: f64) -> ParamResult<()> {
     if lo > hi {
@@ -13,8 +13,8 @@ fn ordered(lo_name: &str, lo: f64, hi_name: &str, hi: f64) -> ParamResult<()> {
     Ok(())
 }
 
-/// Saturation: `y = clamp(u, lower, upper)`. Input `u`, output `y` [`quantity`].
-/// Params: `lower` = -1, `upper` = 1 (lower <= upper), `quantity` = "signal".
+/// Saturation: `y = clamp(u, lower, upper)`. A limit not given is no limit: the block
+/// never clamps by a default.
 pub struct Saturation {
     lower: f64,
     upper: f64,
@@ -27,19 +27,28 @@ impl Block for Saturation {
 }
 
 pub fn build_saturation(p: &Params) -> ParamResult<Built> {
-    let lower = p.number("lower", -1.0)?;
-    let upper = p.number("upper", 1.0)?;
-    ordered("lower", lower, "upper", upper)?;
-    let q = quantity(p, "quantity", "signal")?;
+    let q = quantity(
+        p,
+        "quantity",
+        "signal",
+        "quantity of the input and the output",
+    )?;
+    let (lower, upper) = limits(
+        p,
+        ("lower", "lower limit (default: none)"),
+        ("upper", "upper limit (default: none)"),
+        q.si_unit(),
+    )?;
     Ok(Built::new(
-        BlockSpec::new().input("u", q).output("y", q),
+        BlockSpec::new()
+            .input("u", q, "input")
+            .output("y", q, "u clamped to [lower, upper]"),
         Saturation { lower, upper },
     ))
 }
 
 /// Dead zone: `y = u - upper` for `u > upper`, `y = u - lower` for `u < lower`, 0 in
-/// between (spool overlap, x_db of the Hussain thesis). Input `u`, output `y`
-/// [`quantity`]. Params: `lower` = -0.5, `upper` = 0.5 (lower <= upper).
+/// between (spool overlap, x_db of the Hussain thesis).
 pub struct DeadZone {
     lower: f64,
     upper: f64,
@@ -59,21 +68,26 @@ impl Block for DeadZone {
 }
 
 pub fn build_dead_zone(p: &Params) -> ParamResult<Built> {
-    let lower = p.number("lower", -0.5)?;
-    let upper = p.number("upper", 0.5)?;
+    let q = quantity(
+        p,
+        "quantity",
+        "signal",
+        "quantity of the input and the output",
+    )?;
+    let lower = p.number("lower", -0.5, q.si_unit(), "lower edge of the dead band")?;
+    let upper = p.number("upper", 0.5, q.si_unit(), "upper edge of the dead band")?;
     ordered("lower", lower, "upper", upper)?;
-    let q = quantity(p, "quantity", "signal")?;
     Ok(Built::new(
-        BlockSpec::new().input("u", q).output("y", q),
+        BlockSpec::new()
+            .input("u", q, "input")
+            .output("y", q, "u less the dead band"),
         DeadZone { lower, upper },
     ))
 }
 
 /// Rate limiter (Simulink form): with `y_p` the output at the last accepted step `t_p`,
 /// `y(t) = y_p + clamp(u - y_p, falling (t - t_p), rising (t - t_p))`. Before the first
-/// step `y = u`. Runs `EveryStep`; discrete states `[y_p, t_p, started]`. Input `u`
-/// (direct), output `y` [`quantity`]. Params: `rising` = 1 (per s, >= 0),
-/// `falling` = -1 (per s, <= 0).
+/// step `y = u`. Runs `EveryStep`; discrete states `[y_p, t_p, started]`.
 pub struct RateLimiter {
     rising: f64,
     falling: f64,
@@ -102,19 +116,25 @@ impl Block for RateLimiter {
 }
 
 pub fn build_rate_limiter(p: &Params) -> ParamResult<Built> {
-    let rising = p.non_negative("rising", 1.0)?;
-    let falling = p.number("falling", -1.0)?;
+    let q = quantity(
+        p,
+        "quantity",
+        "signal",
+        "quantity of the input and the output",
+    )?;
+    let rate = ratio_unit(q, Quantity::Time);
+    let rising = p.non_negative("rising", 1.0, &rate, "largest rising slew rate")?;
+    let falling = p.number("falling", -1.0, &rate, "largest falling slew rate (<= 0)")?;
     if falling > 0.0 {
         return Err(ParamError::new(
             "falling",
             format!("must be <= 0 (a negative slew rate), got {falling}"),
         ));
     }
-    let q = quantity(p, "quantity", "signal")?;
     Ok(Built::new(
         BlockSpec::new()
-            .input("u", q)
-            .output("y", q)
+            .input("u", q, "input")
+            .output("y", q, "rate-limited input")
             .discrete_states(3)
             .every_step(),
         RateLimiter { rising, falling },
@@ -123,8 +143,7 @@ pub fn build_rate_limiter(p: &Params) -> ParamResult<Built> {
 
 /// Backlash (play): the output follows the input only when the input pushes it from one
 /// side of the play, `y = clamp(y_p, u - width/2, u + width/2)` with `y_p` the output at
-/// the last accepted step (initially `y0`). Runs `EveryStep`. Input `u` (direct), output
-/// `y` [`quantity`]. Params: `width` = 0.1 (total play, >= 0), `y0` = 0.
+/// the last accepted step (initially `y0`). Runs `EveryStep`.
 pub struct Backlash {
     half: f64,
     y0: f64,
@@ -144,13 +163,18 @@ impl Block for Backlash {
 }
 
 pub fn build_backlash(p: &Params) -> ParamResult<Built> {
-    let width = p.non_negative("width", 0.1)?;
-    let y0 = p.number("y0", 0.0)?;
-    let q = quantity(p, "quantity", "signal")?;
+    let q = quantity(
+        p,
+        "quantity",
+        "signal",
+        "quantity of the input and the output",
+    )?;
+    let width = p.non_negative("width", 0.1, q.si_unit(), "total play")?;
+    let y0 = p.number("y0", 0.0, q.si_unit(), "initial output")?;
     Ok(Built::new(
         BlockSpec::new()
-            .input("u", q)
-            .output("y", q)
+            .input("u", q, "driving input")
+            .output("y", q, "driven output")
             .discrete_states(1)
             .every_step(),
         Backlash {
@@ -167,9 +191,7 @@ pub fn build_backlash(p: &Params) -> ParamResult<Built> {
 ///
 /// Mode in `d[0]` (1 = on), switched at located zero crossings of `g0 = u - on_at` and
 /// `g1 = u - off_at`: crossing `on_at` (either way) means the relay is on there,
-/// crossing `off_at` means it is off. Input `u` [`quantity`] (direct), output `y` [`out`].
-/// Params: `on_at` = 0.5, `off_at` = -0.5, `on` = 1, `off` = 0, `initial` = 0 (flag:
-/// starts on), `quantity` = "signal", `out` = quantity.
+/// crossing `off_at` means it is off.
 pub struct Relay {
     on_at: f64,
     off_at: f64,
@@ -203,22 +225,27 @@ impl Block for Relay {
 }
 
 pub fn build_relay(p: &Params) -> ParamResult<Built> {
-    let on_at = p.number("on_at", 0.5)?;
-    let off_at = p.number("off_at", -0.5)?;
+    let (q, out) = in_out(p, "signal")?;
+    let on_at = p.number(
+        "on_at",
+        0.5,
+        q.si_unit(),
+        "input at which the relay turns on",
+    )?;
+    let off_at = p.number("off_at", -0.5, q.si_unit(), "input at which it turns off")?;
     if off_at >= on_at {
         return Err(ParamError::new(
             "off_at",
             format!("must be < on_at ({on_at}) to form a hysteresis band, got {off_at}"),
         ));
     }
-    let on = p.number("on", 1.0)?;
-    let off = p.number("off", 0.0)?;
-    let initial = p.flag("initial", false)?;
-    let (q, out) = in_out(p, "signal")?;
+    let on = p.number("on", 1.0, out.si_unit(), "output when on")?;
+    let off = p.number("off", 0.0, out.si_unit(), "output when off")?;
+    let initial = p.flag("initial", false, "starts on")?;
     Ok(Built::new(
         BlockSpec::new()
-            .input("u", q)
-            .output("y", out)
+            .input("u", q, "input")
+            .output("y", out, "on or off value")
             .discrete_states(1)
             .zero_crossings(2),
         Relay {
@@ -232,8 +259,7 @@ pub fn build_relay(p: &Params) -> ParamResult<Built> {
 }
 
 /// Quantizer: `y = quantum * round(u / quantum)` (round half away from zero), e.g. an
-/// encoder of 2.5e-5 m per count. Input `u`, output `y` [`quantity`].
-/// Params: `quantum` = 1 (> 0).
+/// encoder of 2.5e-5 m per count.
 pub struct Quantizer {
     quantum: f64,
 }
@@ -245,10 +271,17 @@ impl Block for Quantizer {
 }
 
 pub fn build_quantizer(p: &Params) -> ParamResult<Built> {
-    let quantum = p.positive("quantum", 1.0)?;
-    let q = quantity(p, "quantity", "signal")?;
+    let q = quantity(
+        p,
+        "quantity",
+        "signal",
+        "quantity of the input and the output",
+    )?;
+    let quantum = p.positive("quantum", 1.0, q.si_unit(), "resolution")?;
     Ok(Built::new(
-        BlockSpec::new().input("u", q).output("y", q),
+        BlockSpec::new()
+            .input("u", q, "input")
+            .output("y", q, "u rounded to the resolution"),
         Quantizer { quantum },
     ))
 }
@@ -322,9 +355,16 @@ mod tests {
         assert_eq!(h.outputs(&[0.3]), vec![0.0]);
         assert_eq!(h.outputs(&[1.5]), vec![1.0]);
         assert_eq!(h.outputs(&[-0.75]), vec![-0.25]);
+        // No limit unless one is given: a pressure difference passes untouched.
         let h = Harness::new(testkit::build(&kind(build_saturation), &[]).unwrap());
+        assert_eq!(h.outputs(&[3e6]), vec![3e6]);
+        assert_eq!(h.outputs(&[-3e6]), vec![-3e6]);
+        let upper = [("upper", n(1.0))];
+        let h = Harness::new(testkit::build(&kind(build_saturation), &upper).unwrap());
         assert_eq!(h.outputs(&[3.0]), vec![1.0]);
-        assert!(testkit::build(&kind(build_saturation), &[("lower", n(2.0))]).is_err());
+        assert_eq!(h.outputs(&[-3e6]), vec![-3e6]);
+        let crossed = [("lower", n(2.0)), ("upper", n(1.0))];
+        assert!(testkit::build(&kind(build_saturation), &crossed).is_err());
         let h = Harness::new(
             testkit::build(&kind(build_quantizer), &[("quantum", n(2.5e-5))]).unwrap(),
         );

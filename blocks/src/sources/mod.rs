@@ -6,7 +6,7 @@ pub mod playback;
 pub mod pulse;
 pub mod sweep;
 
-pub use basic::{Constant, Ramp, Sine, Square, Step};
+pub use basic::{Constant, Ramp, Sine, Square, Step, StepExp};
 pub use playback::Playback;
 pub use pulse::PulseTrain;
 pub use sweep::Chirp;
@@ -35,6 +35,11 @@ pub fn register(r: &mut Registry) {
             "sine",
             "y = offset + amplitude * sin(2 pi freq t + phase)",
             basic::build_sine,
+        ),
+        (
+            "step_exp",
+            "step with exponential approach: after + (before - after) exp(-(t - t0)/tau)",
+            basic::build_step_exp,
         ),
         ("square", "square wave with duty cycle", basic::build_square),
         (

@@ -6,9 +6,6 @@ use servoscope_engine::{Block, BlockSpec, Built, Io, ParamError, ParamResult, Pa
 /// Playback: `y(t)` by linear interpolation in the table (`times`, `values`), held at the
 /// first value before `times[0]` and at the last after the end. Equal neighbouring times
 /// make a jump (the later value applies from that time).
-///
-/// Output `y` [`quantity`]. Params: `times` = [0, 1] s (non-decreasing), `values` = [0, 1]
-/// (same length), `quantity` = "signal".
 pub struct Playback {
     times: Vec<f64>,
     values: Vec<f64>,
@@ -21,9 +18,14 @@ impl Block for Playback {
 }
 
 pub fn build(p: &Params) -> ParamResult<Built> {
-    let times = p.list("times", &[0.0, 1.0])?;
-    let values = p.list("values", &[0.0, 1.0])?;
-    let q = quantity(p, "quantity", "signal")?;
+    let q = quantity(p, "quantity", "signal", "quantity of the output")?;
+    let times = p.list(
+        "times",
+        &[0.0, 1.0],
+        "s",
+        "breakpoint times, non-decreasing",
+    )?;
+    let values = p.list("values", &[0.0, 1.0], q.si_unit(), "value at each time")?;
     if times.is_empty() {
         return Err(ParamError::new("times", "needs at least one entry"));
     }
@@ -55,7 +57,7 @@ pub fn build(p: &Params) -> ParamResult<Built> {
         ));
     }
     Ok(Built::new(
-        BlockSpec::new().output("y", q),
+        BlockSpec::new().output("y", q, "the interpolated value"),
         Playback { times, values },
     ))
 }

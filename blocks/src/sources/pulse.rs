@@ -12,10 +12,6 @@ use servoscope_engine::{Block, BlockSpec, Built, Io, ParamError, ParamResult, Pa
 /// is generated once, at build time, from a SplitMix64 generator seeded with `seed`:
 /// the same seed gives the same record bit for bit, a longer `duration` only appends
 /// pulses. Past `duration` the record repeats.
-///
-/// Output `y` [`quantity`]. Params: `lower` = -1, `upper` = 1, `w_min` = 0.01 s,
-/// `w_max` = 0.06 s, `sample_period` = 1e-3 s, `duration` = 10 s, `seed` = 1,
-/// `quantity` = "signal".
 pub struct PulseTrain {
     /// End time of each pulse (strictly increasing, from t = 0).
     ends: Vec<f64>,
@@ -42,26 +38,36 @@ impl Block for PulseTrain {
 }
 
 pub fn build(p: &Params) -> ParamResult<Built> {
-    let lower = p.number("lower", -1.0)?;
-    let upper = p.number("upper", 1.0)?;
+    let q = quantity(p, "quantity", "signal", "quantity of the output")?;
+    let lower = p.number("lower", -1.0, q.si_unit(), "lowest level")?;
+    let upper = p.number("upper", 1.0, q.si_unit(), "highest level")?;
     if lower > upper {
         return Err(ParamError::new(
             "lower",
             format!("must be <= upper ({upper}), got {lower}"),
         ));
     }
-    let w_min = p.positive("w_min", 0.01)?;
-    let w_max = p.positive("w_max", 0.06)?;
+    let w_min = p.positive("w_min", 0.01, "s", "shortest hold time")?;
+    let w_max = p.positive("w_max", 0.06, "s", "longest hold time")?;
     if w_min > w_max {
         return Err(ParamError::new(
             "w_min",
             format!("must be <= w_max ({w_max}), got {w_min}"),
         ));
     }
-    let dt = p.non_negative("sample_period", 1e-3)?;
-    let duration = p.positive("duration", 10.0)?;
+    let dt = p.non_negative(
+        "sample_period",
+        1e-3,
+        "s",
+        "hold times are multiples of this (0 = any)",
+    )?;
+    let duration = p.positive(
+        "duration",
+        10.0,
+        "s",
+        "length of the record, then it repeats",
+    )?;
     let seed = seed(p, "seed", 1)?;
-    let q = quantity(p, "quantity", "signal")?;
 
     // Quantised width bounds that stay inside [w_min, w_max].
     let (qmin, qmax) = if dt > 0.0 {
@@ -104,7 +110,7 @@ pub fn build(p: &Params) -> ParamResult<Built> {
         levels.push(lower + ul * (upper - lower));
     }
     Ok(Built::new(
-        BlockSpec::new().output("y", q),
+        BlockSpec::new().output("y", q, "the pulse train"),
         PulseTrain { ends, levels },
     ))
 }

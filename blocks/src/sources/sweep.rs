@@ -18,10 +18,6 @@ use std::f64::consts::TAU;
 /// (`phi = 2 pi f0 t` when f1 = f0). Linear sweep (`sweep` = "linear"):
 /// `phi = 2 pi (f0 t + (f1 - f0) t^2 / (2 T))`, `f = f0 + (f1 - f0) t / T`.
 /// The law is continued past `t = T`.
-///
-/// Outputs: `y` [`quantity`], `f_inst` [frequency]. Params: `amplitude` = 1,
-/// `f0` = 0.5 Hz (> 0), `f1` = 40 Hz (> 0), `duration` = 8 s (> 0), `sweep` = "log",
-/// `offset` = 0, `quantity` = "signal".
 pub struct Chirp {
     amplitude: f64,
     f0: f64,
@@ -65,17 +61,24 @@ impl Block for Chirp {
 }
 
 pub fn build(p: &Params) -> ParamResult<Built> {
-    let amplitude = p.number("amplitude", 1.0)?;
-    let f0 = p.positive("f0", 0.5)?;
-    let f1 = p.positive("f1", 40.0)?;
-    let duration = p.positive("duration", 8.0)?;
-    let sweep = p.choice("sweep", "log", &["log", "linear"])?;
-    let offset = p.number("offset", 0.0)?;
-    let q = quantity(p, "quantity", "signal")?;
+    let q = quantity(p, "quantity", "signal", "quantity of the output")?;
+    let amplitude = p.number("amplitude", 1.0, q.si_unit(), "amplitude")?;
+    let f0 = p.positive("f0", 0.5, "Hz", "start frequency")?;
+    let f1 = p.positive("f1", 40.0, "Hz", "frequency at t = duration")?;
+    let duration = p.positive("duration", 8.0, "s", "sweep time from f0 to f1")?;
+    let sweep = p.choice(
+        "sweep",
+        "log",
+        &["log", "linear"],
+        "sweep law: log or linear",
+    )?;
+    let offset = p.number("offset", 0.0, q.si_unit(), "mean value")?;
     Ok(Built::new(
-        BlockSpec::new()
-            .output("y", q)
-            .output("f_inst", Quantity::Frequency),
+        BlockSpec::new().output("y", q, "the swept sine").output(
+            "f_inst",
+            Quantity::Frequency,
+            "instantaneous frequency",
+        ),
         Chirp {
             amplitude,
             f0,
