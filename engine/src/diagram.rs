@@ -79,13 +79,63 @@ impl Parameter {
 }
 
 /// A parameter value: a number (SI), an expression or text, or a list of numbers.
+/// A list may also hold expressions (`["2*pi*f_c", 1.0]`); it is then kept as the text
+/// `"[2*pi*f_c, 1]"`, which list parameters evaluate entry by entry.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(untagged)]
+#[serde(untagged, try_from = "RawParam")]
 pub enum ParamValue {
     Number(f64),
     Text(String),
     List(Vec<f64>),
     Table(Vec<Vec<f64>>),
+}
+
+/// What a model file may write as a parameter value.
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum RawParam {
+    Number(f64),
+    Text(String),
+    List(Vec<f64>),
+    Table(Vec<Vec<f64>>),
+    Expressions(Vec<ListEntry>),
+    Other(serde::de::IgnoredAny),
+}
+
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum ListEntry {
+    Number(f64),
+    Expression(String),
+}
+
+impl TryFrom<RawParam> for ParamValue {
+    type Error = String;
+    fn try_from(raw: RawParam) -> Result<Self, String> {
+        Ok(match raw {
+            RawParam::Number(v) => ParamValue::Number(v),
+            RawParam::Text(t) => ParamValue::Text(t),
+            RawParam::List(v) => ParamValue::List(v),
+            RawParam::Table(t) => ParamValue::Table(t),
+            RawParam::Expressions(entries) => {
+                let text: Vec<String> = entries
+                    .into_iter()
+                    .map(|e| match e {
+                        ListEntry::Number(v) => format!("{v}"),
+                        ListEntry::Expression(t) => t,
+                    })
+                    .collect();
+                ParamValue::Text(format!("[{}]", text.join(", ")))
+            }
+            RawParam::Other(_) => {
+                return Err(
+                    "a parameter is a number, an expression in quotes, a list of \
+                     numbers or expressions (like [\"2*pi*f_c\", 1.0]) or a table of numbers"
+                        .into(),
+                )
+            }
+        })
+    }
 }
 
 impl From<f64> for ParamValue {

@@ -162,4 +162,19 @@ Model(
             .to_string();
         assert!(e.contains("wirez"), "{e}");
     }
+
+    #[test]
+    fn lists_take_expressions_and_other_values_are_named() {
+        let with_list = SMALL.replace(r#"{"k": "k"}"#, r#"{"k": "k", "den": ["1/w_c", 1.0]}"#);
+        let d = parse_diagram(&with_list, "tiny.ron").unwrap();
+        let den = &d.blocks["g"].params["den"];
+        assert_eq!(den, &crate::ParamValue::Text("[1/w_c, 1]".into()));
+        let scope: crate::expr::Scope = [("w_c".to_string(), 4.0)].into_iter().collect();
+        let values = d.blocks["g"].params.clone();
+        let p = crate::Params::new(&values, &scope);
+        assert_eq!(p.list("den", &[], "s^k", "").unwrap(), vec![0.25, 1.0]);
+        let bad = SMALL.replace(r#"{"k": "k"}"#, r#"{"k": (1, 2)}"#);
+        let e = parse_diagram(&bad, "tiny.ron").unwrap_err().to_string();
+        assert!(e.contains("a list of numbers or expressions"), "{e}");
+    }
 }
