@@ -33,6 +33,11 @@ pub enum Command {
     Fit(FitArgs),
     /// List the effect catalog.
     Effects,
+    /// List the block kinds with their ports and parameters (units, defaults, meaning).
+    Blocks {
+        /// One kind only (e.g. cylinder).
+        kind: Option<String>,
+    },
     /// Linearise a model at rest (or at given inputs) and print its Bode response.
     Bode(BodeArgs),
     /// ARX identification (seed 002): fit y(k) from past outputs and inputs on one record,

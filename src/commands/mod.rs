@@ -1,6 +1,7 @@
 //! One module per command; each is a thin layer over library calls.
 
 mod arx;
+mod blocks;
 mod bode;
 mod check;
 mod codegen;
@@ -23,6 +24,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         Command::Compare(a) => compare::compare(&a),
         Command::Fit(a) => fit::fit(&a),
         Command::Effects => diagnose::list_effects(),
+        Command::Blocks { kind } => blocks::blocks(kind.as_deref()),
         Command::Arx(a) => arx::arx(&a),
         Command::Bode(a) => bode::bode(&a),
         Command::Diagnose(a) => diagnose::diagnose(&a),
