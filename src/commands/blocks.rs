@@ -75,10 +75,12 @@ fn parameters(params: &[ParamUse]) -> String {
 
 /// A default as a model file would write it; the "no limit" defaults read as such.
 fn value(v: &ParamValue) -> String {
-    let number = |x: f64| match x {
-        f64::MAX => "none".to_string(),
-        x if x == -f64::MAX => "none".to_string(),
-        x => format!("{x}"),
+    let number = |x: f64| {
+        if x.abs() == f64::MAX {
+            "none".to_string()
+        } else {
+            format!("{x}")
+        }
     };
     match v {
         ParamValue::Number(x) => number(*x),
