@@ -50,6 +50,22 @@ pub enum Command {
         #[arg(long, short)]
         out: PathBuf,
     },
+    /// Export a co-simulation FMU (FMI 3.0 or 2.0) that runs the model with its own solver.
+    Fmu(FmuArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct FmuArgs {
+    pub model: PathBuf,
+    /// The FMU to write.
+    #[arg(long, short)]
+    pub out: PathBuf,
+    /// FMI version: 3 or 2.
+    #[arg(long, default_value = "3", value_parser = ["3", "2"])]
+    pub fmi: String,
+    /// Solver settings and parameter values baked into the FMU (parameters stay tunable).
+    #[command(flatten)]
+    pub sim: SimArgs,
 }
 
 #[derive(Args, Debug)]

@@ -404,4 +404,15 @@ impl Compiled {
     pub fn has_every_step(&self) -> bool {
         !self.every_step.is_empty()
     }
+
+    /// The discrete states of every block (held values, sampled integrators).
+    pub fn discrete_states(&self) -> &[f64] {
+        &self.ev.d
+    }
+    /// Sets the discrete states (as read by [`Compiled::discrete_states`] from a
+    /// compilation of the same diagram).
+    pub fn set_discrete_states(&mut self, d: &[f64]) {
+        self.ev.d.copy_from_slice(d);
+        self.evaluated.valid = false;
+    }
 }

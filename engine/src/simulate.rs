@@ -170,7 +170,7 @@ impl OdeSystem for System<'_> {
 
 /// Cubic Hermite interpolation between two accepted points.
 #[allow(clippy::too_many_arguments)]
-fn hermite(
+pub(crate) fn hermite(
     t0: f64,
     x0: &[f64],
     f0: &[f64],
@@ -488,11 +488,11 @@ const MAX_OUTPUT_SAMPLES: f64 = 5e7;
 /// a crossing function of order one resolves about sqrt(eps) in time) this many times in
 /// a row mean a zero crossing that fires again at once (Zeno chattering): stop with an
 /// error instead of crawling.
-const MAX_STALLED_EVENTS: usize = 1000;
-const STALLED_EVENT_SPAN: f64 = 1e-7;
+pub(crate) const MAX_STALLED_EVENTS: usize = 1000;
+pub(crate) const STALLED_EVENT_SPAN: f64 = 1e-7;
 
 /// The error for a crossing that keeps firing at `t`: names its block.
-fn chattering(model: &Compiled, g0: &[f64], g1: &[f64], t: f64) -> SimError {
+pub(crate) fn chattering(model: &Compiled, g0: &[f64], g1: &[f64], t: f64) -> SimError {
     let block = (0..g0.len())
         .find(|&k| (g0[k] < 0.0) != (g1[k] < 0.0))
         .and_then(|k| model.crossing_owner(k))
@@ -508,7 +508,7 @@ fn chattering(model: &Compiled, g0: &[f64], g1: &[f64], t: f64) -> SimError {
 }
 
 /// Replaces the solver's `#i` state index by the state's name.
-fn name_state(e: SimError, model: &Compiled) -> Error {
+pub(crate) fn name_state(e: SimError, model: &Compiled) -> Error {
     match e {
         SimError::StepTooSmall { t, h, state } => {
             let name = state

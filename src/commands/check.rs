@@ -2,10 +2,19 @@
 
 use super::common::{load_model, registry};
 use servoscope_engine::expr::Scope;
-use servoscope_engine::{Result, SampleTime};
+use servoscope_engine::{Error, Result, SampleTime};
+use servoscope_fmu::archive::read_fmu;
+use servoscope_fmu::import::{block_ports, Port};
+use servoscope_fmu::FmiVersion;
 use std::path::Path;
 
 pub fn check(path: &Path) -> Result<()> {
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("fmu"))
+    {
+        return check_fmu(path);
+    }
     let model = load_model(path)?;
     let compiled = model.compile(&registry(), &Scope::new())?;
     let d = &model.diagram;
@@ -94,5 +103,64 @@ pub fn check(path: &Path) -> Result<()> {
         println!("  history     {every} block(s) keep a history (delays)");
     }
     println!("  solver      {}", d.simulation.solver);
+    Ok(())
+}
+
+/// `servoscope check FILE.fmu`: the FMU's variables and whether it runs as an `fmu` block.
+fn check_fmu(path: &Path) -> Result<()> {
+    let fmu = read_fmu(path)?;
+    let d = &fmu.description;
+    let (inputs, outputs) =
+        block_ports(d).map_err(|e| Error::Load(format!("{}: {e}", path.display())))?;
+    println!("{}: ok", path.display());
+    println!(
+        "  FMU         FMI {} co-simulation, model '{}'{}",
+        d.version.number(),
+        d.model_name,
+        if d.generation_tool.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", d.generation_tool)
+        }
+    );
+    println!("  token       {}", d.token);
+    println!("  binary      {}", d.binary_path());
+    let ports = |ps: &[Port]| -> String {
+        if ps.is_empty() {
+            return "-".into();
+        }
+        ps.iter()
+            .map(|p| format!("{} [{}]", p.name, p.quantity.si_unit()))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    println!("  inputs      {}", ports(&inputs));
+    println!("  outputs     {}", ports(&outputs));
+    let params: Vec<String> = d
+        .with_causality("parameter")
+        .map(|v| match (&v.unit, v.start) {
+            (Some(u), Some(s)) => format!("{} = {s} {u}", v.name),
+            (None, Some(s)) => format!("{} = {s}", v.name),
+            _ => v.name.clone(),
+        })
+        .collect();
+    println!(
+        "  parameters  {}",
+        if params.is_empty() {
+            "-".into()
+        } else {
+            params.join(", ")
+        }
+    );
+    match d.step_size {
+        Some(h) => println!("  step        {h} s (default communication step)"),
+        None => println!("  step        none declared: give the block a `step`"),
+    }
+    let block = if d.version == FmiVersion::V3 {
+        "runs as an `fmu` block (kind: \"fmu\", params: {\"file\": ...})"
+    } else {
+        "FMI 2.0: checked, but only FMI 3.0 FMUs run as `fmu` blocks"
+    };
+    println!("  as a block  {block}");
     Ok(())
 }

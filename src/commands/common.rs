@@ -11,8 +11,11 @@ use servoscope_engine::{Error, Registry, Result};
 use std::io::IsTerminal;
 use std::path::Path;
 
+/// The block library and the `fmu` block (co-simulation FMUs as blocks).
 pub fn registry() -> Registry {
-    servoscope_blocks::registry()
+    let mut r = servoscope_blocks::registry();
+    servoscope_fmu::import::register(&mut r);
+    r
 }
 
 pub fn load_model(path: &Path) -> Result<Model> {

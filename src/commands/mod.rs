@@ -9,6 +9,7 @@ mod compare;
 mod demo;
 mod diagnose;
 mod fit;
+mod fmu;
 mod report;
 mod run;
 
@@ -28,5 +29,6 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         Command::Diagnose(a) => diagnose::diagnose(&a),
         Command::Apply(a) => diagnose::apply(&a),
         Command::Codegen { model, out } => codegen::codegen(&model, &out),
+        Command::Fmu(a) => fmu::fmu(&a),
     }
 }

@@ -1,0 +1,90 @@
+//! Co-simulation steps (the engine's `CoSimulation`, behind FMU export) give the run
+//! that `simulate` gives for the same held inputs: continuous states with events (the
+//! DDV actuator's end stops) and discrete controllers at their sample times (the EHA).
+
+mod common;
+
+use servoscope_engine::expr::Scope;
+use servoscope_engine::{simulate, CoSimulation, Inputs, Model, RunSpec, Series};
+
+/// Runs `model` both ways with inport 0 stepped to `value` at t = 0 (other inports at
+/// their defaults), sampling every `step` until `t_end`; returns the largest difference
+/// of each outport relative to its peak.
+fn both_ways(model: &Model, value: f64, step: f64, t_end: f64) -> Vec<(String, f64)> {
+    let registry = servoscope_blocks::registry();
+    let mut sim = model.diagram.simulation.clone();
+    sim.rtol = 1e-9;
+    sim.output_dt = step;
+
+    let mut whole = model.compile(&registry, &Scope::new()).unwrap();
+    let mut inputs = Inputs::none(&whole);
+    inputs.series[0] = Some(Series::new(vec![0.0, t_end], vec![value, value]));
+    let spec = RunSpec {
+        t_start: 0.0,
+        t_end,
+        ..RunSpec::default()
+    };
+    let trace = simulate(&mut whole, &sim, &mut inputs, &spec, &mut |_| true).unwrap();
+
+    let compiled = model.compile(&registry, &Scope::new()).unwrap();
+    let mut co = CoSimulation::new(compiled, &sim, 0.0).unwrap();
+    co.set_input(0, value);
+    co.start().unwrap();
+    let n_out = co.model().outputs().len();
+    let mut stepped = vec![Vec::new(); n_out];
+    for k in 0..trace.time.len() {
+        if k > 0 {
+            co.advance(trace.time[k]).unwrap();
+        }
+        for (o, column) in stepped.iter_mut().enumerate() {
+            column.push(co.output(o).unwrap());
+        }
+    }
+    assert!(co.stats().steps > 0);
+    (0..n_out)
+        .map(|o| {
+            let reference = &trace.values[o];
+            let peak = reference.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let err = reference
+                .iter()
+                .zip(&stepped[o])
+                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            (
+                trace.names[o].clone(),
+                if peak > 0.0 { err / peak } else { err },
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn stepping_the_ddv_actuator_matches_one_run() {
+    // A 60 mm command drives the piston into its 50 mm end stop: events inside steps.
+    let errors = both_ways(&common::ddv(), 0.06, 1e-3, 0.4);
+    for (name, err) in errors {
+        assert!(err < 1e-6, "{name}: {err:.2e}");
+    }
+}
+
+#[test]
+fn stepping_keeps_the_sample_times_of_discrete_controllers() {
+    let model = Model::load(&common::root().join("models/eha_pump.ron")).unwrap();
+    // Communication points (0.25 ms) fall between the 1 ms control samples.
+    let errors = both_ways(&model, 0.01, 2.5e-4, 0.3);
+    for (name, err) in errors {
+        assert!(err < 1e-6, "{name}: {err:.2e}");
+    }
+}
+
+#[test]
+fn steps_cannot_go_back_in_time() {
+    let model = common::ddv();
+    let compiled = model
+        .compile(&servoscope_blocks::registry(), &Scope::new())
+        .unwrap();
+    let mut co = CoSimulation::new(compiled, &model.diagram.simulation, 0.0).unwrap();
+    co.start().unwrap();
+    co.advance(0.01).unwrap();
+    let e = co.advance(0.005).unwrap_err().to_string();
+    assert!(e.contains("back to t = 0.005"), "{e}");
+}

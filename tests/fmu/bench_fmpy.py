@@ -1,0 +1,58 @@
+"""Time of one doStep series: the reference actuator's FMU run from FMPy against
+`servoscope run` of the same model and input (1.1 s sweep sampled every 1 ms, the
+model's own tolerance), best of five each. Prints the figures BENCHMARKS.md records.
+
+    SERVOSCOPE_BIN=target/release/servoscope python tests/fmu/bench_fmpy.py
+"""
+
+import csv
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from fmpy import simulate_fmu
+from test_fmpy import BIN, MODELS, STEP, grid, sweep_input
+
+REPEATS = 5
+
+
+def best(f):
+    times = []
+    for _ in range(REPEATS):
+        start = time.perf_counter()
+        f()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def main():
+    tmp = Path(tempfile.mkdtemp())
+    model = MODELS["ddv_actuator"]
+    t = grid(1.1)
+    inputs = sweep_input(t)
+    data = tmp / "sweep.csv"
+    with open(data, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["t", *inputs])
+        for k, tk in enumerate(t):
+            w.writerow([repr(float(tk))] + [repr(float(v[k])) for v in inputs.values()])
+    signals = np.array(
+        list(zip(t, *inputs.values())),
+        dtype=[("time", np.float64)] + [(n, np.float64) for n in inputs],
+    )
+    print(f"steps: {len(t) - 1} doStep calls of {STEP} s")
+    for fmi in ("3", "2"):
+        fmu = tmp / f"ddv_fmi{fmi}.fmu"
+        subprocess.run([BIN, "fmu", model, "-o", fmu, "--fmi", fmi], check=True, capture_output=True)
+        run = best(lambda: subprocess.run(
+            [BIN, "run", model, "--data", data, "-o", tmp / "run.csv"], check=True))
+        fmpy = best(lambda: simulate_fmu(
+            str(fmu), stop_time=float(t[-1]), output_interval=STEP, input=signals))
+        print(f"FMI {fmi}: servoscope run {run * 1e3:.1f} ms, FMPy {fmpy * 1e3:.1f} ms, "
+              f"ratio {fmpy / run:.2f}")
+
+
+if __name__ == "__main__":
+    main()
