@@ -8,7 +8,9 @@ Communication step: 1 ms. FMPy holds each input over a communication step, so
 `servoscope run` is driven by the same staircase (each held value ends DELTA before the
 next sample), and its output just before a sample is compared with the FMU's output at
 that sample. Both runs use the solver tolerance RTOL, so that the two solutions (one
-stopping at every communication point) agree far below the 1e-6 asked.
+stopping at every communication point) agree far below the 1e-6 asked; the models are
+copied with their absolute tolerance tightened to ATOL (relative to each state's typical
+size) for the same reason.
 
 Environment: SERVOSCOPE_BIN (default target/release/servoscope) with the runtime
 library next to it.
@@ -28,6 +30,7 @@ ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(os.environ.get("SERVOSCOPE_BIN", ROOT / "target" / "release" / "servoscope"))
 STEP = 1e-3  # communication step (s)
 RTOL = 1e-9  # solver tolerance of both runs
+ATOL = 1e-8  # absolute tolerance of both runs (fraction of each state's typical size)
 DELTA = 1e-9  # end of a held input before the next sample (s)
 MATCH = 1e-6  # largest difference, relative to the channel's peak
 
@@ -44,10 +47,23 @@ def servoscope(*args):
 
 
 @pytest.fixture(scope="module")
-def fmus(tmp_path_factory):
+def models(tmp_path_factory):
+    """The models with the absolute tolerance ATOL."""
+    out = tmp_path_factory.mktemp("models")
+    copies = {}
+    for name, model in MODELS.items():
+        text = model.read_text()
+        assert "atol: 1e-6" in text, name
+        copies[name] = out / model.name
+        copies[name].write_text(text.replace("atol: 1e-6", f"atol: {ATOL}"))
+    return copies
+
+
+@pytest.fixture(scope="module")
+def fmus(models, tmp_path_factory):
     out = tmp_path_factory.mktemp("fmus")
     paths = {}
-    for name, model in MODELS.items():
+    for name, model in models.items():
         for fmi in ("3", "2"):
             path = out / f"{name}_fmi{fmi}.fmu"
             servoscope("fmu", model, "-o", path, "--fmi", fmi)
@@ -138,30 +154,30 @@ def test_fmpy_validate_finds_nothing(fmus, name, fmi):
 
 @pytest.mark.parametrize("fmi", ["3", "2"])
 @pytest.mark.parametrize("signal", [step_input, sweep_input])
-def test_ddv_driven_by_fmpy_matches_run(fmus, tmp_path, fmi, signal):
+def test_ddv_driven_by_fmpy_matches_run(models, fmus, tmp_path, fmi, signal):
     t = grid(0.5)
     inputs = signal(t)
     fmu = run_fmu(fmus["ddv_actuator", fmi], t, inputs)
-    run = run_servoscope(MODELS["ddv_actuator"], t, inputs, tmp_path)
+    run = run_servoscope(models["ddv_actuator"], t, inputs, tmp_path)
     assert_match(fmu, run, outputs_of(fmu))
 
 
 @pytest.mark.parametrize("fmi", ["3", "2"])
-def test_hopsan_servo_matches_run(fmus, tmp_path, fmi):
-    t = grid(1.0)
+def test_hopsan_servo_matches_run(models, fmus, tmp_path, fmi):
+    t = grid(1.5)  # the model's reference steps at 1 s
     fmu = run_fmu(fmus["position_servo_hopsan", fmi], t, None)
-    run = run_servoscope(MODELS["position_servo_hopsan"], t, None, tmp_path)
+    run = run_servoscope(models["position_servo_hopsan"], t, None, tmp_path)
     assert_match(fmu, run, outputs_of(fmu))
 
 
 @pytest.mark.parametrize("fmi", ["3", "2"])
-def test_parameter_set_through_fmi_acts_like_set(fmus, tmp_path, fmi):
+def test_parameter_set_through_fmi_acts_like_set(models, fmus, tmp_path, fmi):
     t = grid(0.3)
     inputs = step_input(t)
     path = fmus["ddv_actuator", fmi]
     base = run_fmu(path, t, inputs)
     stiff = run_fmu(path, t, inputs, start_values={"beta": 1.6e9})
-    run = run_servoscope(MODELS["ddv_actuator"], t, inputs, tmp_path, sets=["beta=1.6e9"])
+    run = run_servoscope(models["ddv_actuator"], t, inputs, tmp_path, sets=["beta=1.6e9"])
     assert_match(stiff, run, outputs_of(stiff))
     # The parameter matters: the pressures move by far more than the match tolerance.
-    assert np.max(np.abs(stiff["pa"] - base["pa"])) > 1e3
+    assert np.max(np.abs(stiff["pa"] - base["pa"])) > 1e2 * MATCH * np.max(np.abs(base["pa"]))

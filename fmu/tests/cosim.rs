@@ -2,10 +2,14 @@
 //! that `simulate` gives for the same held inputs: continuous states with events (the
 //! DDV actuator's end stops) and discrete controllers at their sample times (the EHA).
 
-mod common;
-
 use servoscope_engine::expr::Scope;
 use servoscope_engine::{simulate, CoSimulation, Inputs, Model, RunSpec, Series};
+use std::path::PathBuf;
+
+fn model(name: &str) -> Model {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    Model::load(&root.join("models").join(name)).unwrap()
+}
 
 /// Runs `model` both ways with inport 0 stepped to `value` at t = 0 (other inports at
 /// their defaults), sampling every `step` until `t_end`; returns the largest difference
@@ -60,7 +64,7 @@ fn both_ways(model: &Model, value: f64, step: f64, t_end: f64) -> Vec<(String, f
 #[test]
 fn stepping_the_ddv_actuator_matches_one_run() {
     // A 60 mm command drives the piston into its 50 mm end stop: events inside steps.
-    let errors = both_ways(&common::ddv(), 0.06, 1e-3, 0.4);
+    let errors = both_ways(&model("ddv_actuator.ron"), 0.06, 1e-3, 0.4);
     for (name, err) in errors {
         assert!(err < 1e-6, "{name}: {err:.2e}");
     }
@@ -68,7 +72,7 @@ fn stepping_the_ddv_actuator_matches_one_run() {
 
 #[test]
 fn stepping_keeps_the_sample_times_of_discrete_controllers() {
-    let model = Model::load(&common::root().join("models/eha_pump.ron")).unwrap();
+    let model = model("eha_pump.ron");
     // Communication points (0.25 ms) fall between the 1 ms control samples.
     let errors = both_ways(&model, 0.01, 2.5e-4, 0.3);
     for (name, err) in errors {
@@ -78,7 +82,7 @@ fn stepping_keeps_the_sample_times_of_discrete_controllers() {
 
 #[test]
 fn steps_cannot_go_back_in_time() {
-    let model = common::ddv();
+    let model = model("ddv_actuator.ron");
     let compiled = model
         .compile(&servoscope_blocks::registry(), &Scope::new())
         .unwrap();
