@@ -164,7 +164,7 @@ impl CoSimulation {
     /// Advances to `t_end` with the inputs held. Sample hits at `t_end` run before it
     /// returns, as `simulate` runs them before recording the outputs at a time.
     pub fn advance(&mut self, t_end: f64) -> Result<()> {
-        if !(t_end >= self.t) {
+        if t_end.is_nan() || t_end < self.t {
             return Err(Error::Usage(format!(
                 "cannot step from t = {} s back to t = {t_end} s",
                 self.t

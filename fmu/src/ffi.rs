@@ -8,7 +8,7 @@ use std::path::PathBuf;
 
 /// Runs `f` on the instance behind `ptr`: an error is logged and returned as
 /// `Status::Error`; a panic (a bug) marks the instance failed.
-pub fn call(ptr: *mut c_void, f: impl FnOnce(&mut Instance) -> CallResult) -> Status {
+pub(crate) fn call(ptr: *mut c_void, f: impl FnOnce(&mut Instance) -> CallResult) -> Status {
     if ptr.is_null() {
         return Status::Error;
     }
@@ -39,12 +39,12 @@ pub fn call(ptr: *mut c_void, f: impl FnOnce(&mut Instance) -> CallResult) -> St
 
 /// Like [`call`] for functions without an instance argument's status (instantiation,
 /// free): `None` on panic.
-pub fn guarded<T>(f: impl FnOnce() -> T) -> Option<T> {
+pub(crate) fn guarded<T>(f: impl FnOnce() -> T) -> Option<T> {
     catch_unwind(AssertUnwindSafe(f)).ok()
 }
 
 /// Frees an instance created by instantiation.
-pub fn free(ptr: *mut c_void) {
+pub(crate) fn free(ptr: *mut c_void) {
     if !ptr.is_null() {
         // SAFETY: as in `call`; FMI calls free once per instance.
         let _ = guarded(|| drop(unsafe { Box::from_raw(ptr as *mut Instance) }));
@@ -52,7 +52,7 @@ pub fn free(ptr: *mut c_void) {
 }
 
 /// A C string argument (`None` for a null pointer or invalid UTF-8).
-pub fn text<'a>(s: *const c_char) -> Option<&'a str> {
+pub(crate) fn text<'a>(s: *const c_char) -> Option<&'a str> {
     if s.is_null() {
         return None;
     }
@@ -61,7 +61,7 @@ pub fn text<'a>(s: *const c_char) -> Option<&'a str> {
 }
 
 /// A C array argument as a slice (empty for a null pointer with length 0).
-pub fn slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
+pub(crate) fn slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
     match (p.is_null(), n) {
         (_, 0) => Some(&[]),
         (true, _) => None,
@@ -70,7 +70,7 @@ pub fn slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
     }
 }
 
-pub fn slice_mut<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
+pub(crate) fn slice_mut<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
     match (p.is_null(), n) {
         (_, 0) => Some(&mut []),
         (true, _) => None,
@@ -80,7 +80,7 @@ pub fn slice_mut<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
 }
 
 /// Gets `vrs` into `values` one by one.
-pub fn get_all(inst: &mut Instance, vrs: &[u32], values: &mut [f64]) -> CallResult {
+pub(crate) fn get_all(inst: &mut Instance, vrs: &[u32], values: &mut [f64]) -> CallResult {
     if vrs.len() != values.len() {
         return Err(format!(
             "{} value references but room for {} values (all variables are scalars)",
@@ -94,7 +94,7 @@ pub fn get_all(inst: &mut Instance, vrs: &[u32], values: &mut [f64]) -> CallResu
     Ok(())
 }
 
-pub fn set_all(inst: &mut Instance, vrs: &[u32], values: &[f64]) -> CallResult {
+pub(crate) fn set_all(inst: &mut Instance, vrs: &[u32], values: &[f64]) -> CallResult {
     if vrs.len() != values.len() {
         return Err(format!(
             "{} value references but {} values (all variables are scalars)",
@@ -109,7 +109,7 @@ pub fn set_all(inst: &mut Instance, vrs: &[u32], values: &[f64]) -> CallResult {
 }
 
 /// Variables of a type this FMU has none of: only empty requests succeed.
-pub fn none_of(type_name: &str, n: usize) -> CallResult {
+pub(crate) fn none_of(type_name: &str, n: usize) -> CallResult {
     if n == 0 {
         Ok(())
     } else {
@@ -120,7 +120,7 @@ pub fn none_of(type_name: &str, n: usize) -> CallResult {
 }
 
 /// The resources folder from FMI 3's path or FMI 2's `file:` URI.
-pub fn resources_dir(location: &str) -> PathBuf {
+pub(crate) fn resources_dir(location: &str) -> PathBuf {
     let path = match location.strip_prefix("file:") {
         Some(rest) => {
             let rest = rest

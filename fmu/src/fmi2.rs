@@ -1,7 +1,13 @@
 //! The FMI 2.0 C interface (co-simulation), declared after the standard's
 //! `fmi2FunctionTypes.h`. The same instance serves both versions; FMI 2's booleans are
 //! C ints and its resource location is a `file:` URI.
-#![allow(non_snake_case, clippy::too_many_arguments)]
+// The entry points take raw pointers because the C interface does; each is checked
+// for null before use.
+#![allow(
+    non_snake_case,
+    clippy::too_many_arguments,
+    clippy::not_unsafe_ptr_arg_deref
+)]
 
 use crate::description::FmiVersion;
 use crate::ffi::{self, call, get_all, none_of, set_all, slice, slice_mut, text};

@@ -1,7 +1,13 @@
 //! The FMI 3.0 C interface (co-simulation). Declarations follow the standard's
 //! `fmi3FunctionTypes.h`; the functions of other interface types and of features this
 //! FMU does not declare (FMU state, derivatives, clocks) log why and return an error.
-#![allow(non_snake_case, clippy::too_many_arguments)]
+// The entry points take raw pointers because the C interface does; each is checked
+// for null before use.
+#![allow(
+    non_snake_case,
+    clippy::too_many_arguments,
+    clippy::not_unsafe_ptr_arg_deref
+)]
 
 use crate::description::FmiVersion;
 use crate::ffi::{self, call, get_all, none_of, set_all, slice, slice_mut, text};
