@@ -69,38 +69,32 @@ impl Instance {
         logger: Logger,
         logging_on: bool,
     ) -> Result<Instance, (Logger, String)> {
-        match Self::load(version, resources, token) {
-            Ok((model, vars, compiled)) => {
-                let values = model.parameters(&Scope::new()).map_err(|e| e.to_string());
-                let values = match values {
-                    Ok(v) => v,
-                    Err(e) => return Err((logger, e)),
-                };
-                let inputs = compiled.inputs().iter().map(|i| i.default).collect();
-                Ok(Instance {
-                    logger,
-                    logging_on,
-                    sim: model.diagram.simulation.clone(),
-                    model,
-                    vars,
-                    overrides: Scope::new(),
-                    values,
-                    inputs,
-                    start_time: 0.0,
-                    mode: Mode::Instantiated,
-                    cosim: None,
-                    stale: true,
-                })
-            }
-            Err(e) => Err((logger, e)),
-        }
+        let (model, vars, inputs, values) = match Self::load(version, resources, token) {
+            Ok(loaded) => loaded,
+            Err(e) => return Err((logger, e)),
+        };
+        Ok(Instance {
+            logger,
+            logging_on,
+            sim: model.diagram.simulation.clone(),
+            model,
+            vars,
+            overrides: Scope::new(),
+            values,
+            inputs,
+            start_time: 0.0,
+            mode: Mode::Instantiated,
+            cosim: None,
+            stale: true,
+        })
     }
 
+    /// The model, its variables, its inputs' defaults and its parameter values.
     fn load(
         version: FmiVersion,
         resources: &Path,
         token: &str,
-    ) -> Result<(Model, Variables, Compiled), String> {
+    ) -> Result<(Model, Variables, Vec<f64>, Scope), String> {
         let path = resources.join(MODEL_FILE);
         let text = std::fs::read_to_string(&path)
             .map_err(|e| format!("{}: cannot read the FMU's model: {e}", path.display()))?;
@@ -114,7 +108,9 @@ impl Instance {
         let model = Model::from_text(&text, &path.display().to_string()).map_err(str_err)?;
         let compiled = compile(&model, &Scope::new())?;
         let vars = Variables::of(&model, &compiled).map_err(str_err)?;
-        Ok((model, vars, compiled))
+        let inputs = compiled.inputs().iter().map(|i| i.default).collect();
+        let values = model.parameters(&Scope::new()).map_err(str_err)?;
+        Ok((model, vars, inputs, values))
     }
 
     pub fn log(&self, status: Status, message: &str) {
