@@ -291,17 +291,31 @@ struct Segment {
 impl Segment {
     /// The state at `t` by cubic Hermite interpolation, into `out`.
     fn at(&self, t: f64, out: &mut [f64]) {
-        let h = self.t1 - self.t0;
-        let s = if h > 0.0 { (t - self.t0) / h } else { 1.0 };
-        let (s2, s3) = (s * s, s * s * s);
-        let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
-        let h10 = s3 - 2.0 * s2 + s;
-        let h01 = -2.0 * s3 + 3.0 * s2;
-        let h11 = s3 - s2;
-        let (x0, f0, x1, f1) = (&self.x0, &self.f0, &self.x1, &self.f1);
-        for i in 0..out.len() {
-            out[i] = h00 * x0[i] + h10 * h * f0[i] + h01 * x1[i] + h11 * h * f1[i];
-        }
+        hermite(self.t0, &self.x0, &self.f0, self.t1, &self.x1, &self.f1, t, out);
+    }
+}
+
+/// Cubic Hermite interpolation between two accepted points (t0, x0, f0) and (t1, x1, f1).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn hermite(
+    t0: f64,
+    x0: &[f64],
+    f0: &[f64],
+    t1: f64,
+    x1: &[f64],
+    f1: &[f64],
+    t: f64,
+    out: &mut [f64],
+) {
+    let h = t1 - t0;
+    let s = if h > 0.0 { (t - t0) / h } else { 1.0 };
+    let (s2, s3) = (s * s, s * s * s);
+    let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
+    let h10 = s3 - 2.0 * s2 + s;
+    let h01 = -2.0 * s3 + 3.0 * s2;
+    let h11 = s3 - s2;
+    for i in 0..out.len() {
+        out[i] = h00 * x0[i] + h10 * h * f0[i] + h01 * x1[i] + h11 * h * f1[i];
     }
 }
 
@@ -689,11 +703,11 @@ const MAX_OUTPUT_SAMPLES: f64 = 5e7;
 /// a crossing function of order one resolves about sqrt(eps) in time) this many times in
 /// a row mean a zero crossing that fires again at once (Zeno chattering): stop with an
 /// error instead of crawling.
-const MAX_STALLED_EVENTS: usize = 1000;
-const STALLED_EVENT_SPAN: f64 = 1e-7;
+pub(crate) const MAX_STALLED_EVENTS: usize = 1000;
+pub(crate) const STALLED_EVENT_SPAN: f64 = 1e-7;
 
 /// The error for a crossing that keeps firing at `t`: names its block.
-fn chattering(model: &Compiled, g0: &[f64], g1: &[f64], t: f64) -> SimError {
+pub(crate) fn chattering(model: &Compiled, g0: &[f64], g1: &[f64], t: f64) -> SimError {
     let block = (0..g0.len())
         .find(|&k| (g0[k] < 0.0) != (g1[k] < 0.0))
         .and_then(|k| model.crossing_owner(k))
@@ -709,7 +723,7 @@ fn chattering(model: &Compiled, g0: &[f64], g1: &[f64], t: f64) -> SimError {
 }
 
 /// Replaces the solver's `#i` state index by the state's name.
-fn name_state(e: SimError, model: &Compiled) -> Error {
+pub(crate) fn name_state(e: SimError, model: &Compiled) -> Error {
     match e {
         SimError::StepTooSmall { t, h, state } => {
             let name = state
