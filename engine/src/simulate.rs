@@ -291,7 +291,9 @@ struct Segment {
 impl Segment {
     /// The state at `t` by cubic Hermite interpolation, into `out`.
     fn at(&self, t: f64, out: &mut [f64]) {
-        hermite(self.t0, &self.x0, &self.f0, self.t1, &self.x1, &self.f1, t, out);
+        hermite(
+            self.t0, &self.x0, &self.f0, self.t1, &self.x1, &self.f1, t, out,
+        );
     }
 }
 

@@ -68,7 +68,7 @@ fn port(v: &FmuVariable, causality: &str) -> Result<Port, String> {
 }
 
 fn build(p: &Params) -> ParamResult<Built> {
-    let file = p.text("file", "")?;
+    let file = p.text("file", "", "the .fmu file to run (FMI 3.0 co-simulation)")?;
     if file.is_empty() {
         return Err(ParamError::new("file", "name the .fmu to run"));
     }
@@ -85,11 +85,18 @@ fn build(p: &Params) -> ParamResult<Built> {
     }
     let (inputs, outputs) =
         block_ports(d).map_err(|e| ParamError::new("file", format!("{file}: {e}")))?;
-    let step = p.positive("step", d.step_size.unwrap_or(0.0))?;
+    let step = p.positive(
+        "step",
+        d.step_size.unwrap_or(0.0),
+        "s",
+        "communication step (default: the FMU's own)",
+    )?;
     let mut starts = Vec::new();
     for v in d.with_causality("parameter").filter(|v| v.is_float()) {
         if p.has(&v.name) {
-            starts.push((v.value_reference, p.number(&v.name, 0.0)?));
+            let unit = v.unit.as_deref().unwrap_or_default();
+            let value = p.number(&v.name, 0.0, unit, "parameter of the FMU")?;
+            starts.push((v.value_reference, value));
         }
     }
     let running = Running::start(&fmu, &starts)
@@ -98,10 +105,10 @@ fn build(p: &Params) -> ParamResult<Built> {
         .sampled(step)
         .discrete_states(outputs.len());
     for i in &inputs {
-        spec = spec.input_lagged(i.name.clone(), i.quantity);
+        spec = spec.input_lagged(i.name.clone(), i.quantity, "input of the FMU");
     }
     for o in &outputs {
-        spec = spec.output(o.name.clone(), o.quantity);
+        spec = spec.output(o.name.clone(), o.quantity, "output of the FMU");
     }
     Ok(Built::new(
         spec,
