@@ -173,7 +173,7 @@ Model(
         let values = d.blocks["g"].params.clone();
         let p = crate::Params::new(&values, &scope);
         assert_eq!(p.list("den", &[], "s^k", "").unwrap(), vec![0.25, 1.0]);
-        let bad = SMALL.replace(r#"{"k": "k"}"#, r#"{"k": (1, 2)}"#);
+        let bad = SMALL.replace(r#"{"k": "k"}"#, r#"{"k": {"a": 1}}"#);
         let e = parse_diagram(&bad, "tiny.ron").unwrap_err().to_string();
         assert!(e.contains("a list of numbers or expressions"), "{e}");
     }
