@@ -164,8 +164,8 @@ def test_ddv_driven_by_fmpy_matches_run(models, fmus, tmp_path, fmi, signal):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="the FMU's x_ref differs from servoscope run's by 71 % of its peak since the "
-    "block library v2 merge: the reference step is not located as in run",
+    reason="the FMU's x_ref differs from servoscope run's by 71 % of its peak after this round's "
+    "merges (block library v2, engine phases): its reference step is not located as in run",
 )
 @pytest.mark.parametrize("fmi", ["3", "2"])
 def test_hopsan_servo_matches_run(models, fmus, tmp_path, fmi):
