@@ -427,8 +427,7 @@ pub fn fit(
     progress: &(dyn Fn(usize, f64) + Sync),
 ) -> Result<FitResult> {
     let p = params.len();
-    let to_si =
-        |z: &[f64]| -> Vec<f64> { params.iter().zip(z).map(|(fp, zi)| fp.value(*zi)).collect() };
+    let to_si = |z: &[f64]| si_values(params, z);
     let mut z: Vec<f64> = params
         .iter()
         .zip(start)
@@ -604,6 +603,19 @@ pub fn fit(
     )
 }
 
+/// SI values of normalised coordinates.
+fn si_values(params: &[FitParam], z: &[f64]) -> Vec<f64> {
+    params.iter().zip(z).map(|(fp, zi)| fp.value(*zi)).collect()
+}
+
+/// J^T J of a Jacobian stored by columns.
+fn gram(jac: &[Vec<f64>]) -> DMatrix<f64> {
+    let p = jac.len();
+    DMatrix::from_fn(p, p, |i, j| {
+        jac[i].iter().zip(&jac[j]).map(|(x, y)| x * y).sum::<f64>()
+    })
+}
+
 /// An accepted step that gains less than this share of chi-square is extended ([`extend`]);
 /// a step that gains more is a good Gauss-Newton step already.
 const EXTEND_BELOW: f64 = 1e-2;
@@ -623,8 +635,7 @@ fn extend(
     z_new: Vec<f64>,
     r_new: Vec<f64>,
 ) -> (Vec<f64>, Vec<f64>, usize) {
-    let to_si =
-        |z: &[f64]| -> Vec<f64> { params.iter().zip(z).map(|(fp, zi)| fp.value(*zi)).collect() };
+    let to_si = |z: &[f64]| si_values(params, z);
     let step: Vec<f64> = z_new.iter().zip(z).map(|(a, b)| a - b).collect();
     let (mut best_z, mut best_r) = (z_new, r_new);
     let mut tried = 0;
@@ -669,15 +680,12 @@ fn valley_step(
     if jac.len() != p || p < 2 {
         return None;
     }
-    let jtj = DMatrix::from_fn(p, p, |i, j| {
-        jac[i].iter().zip(&jac[j]).map(|(x, y)| x * y).sum::<f64>()
-    });
+    let jtj = gram(jac);
     let eigen = SymmetricEigen::new(jtj);
     let k = eigen.eigenvalues.imin();
     let v = eigen.eigenvectors.column(k).into_owned();
     let at = |t: f64| -> Vec<f64> { (0..p).map(|i| (z[i] + t * v[i]).clamp(0.0, 1.0)).collect() };
-    let to_si =
-        |z: &[f64]| -> Vec<f64> { params.iter().zip(z).map(|(fp, zi)| fp.value(*zi)).collect() };
+    let to_si = |z: &[f64]| si_values(params, z);
     let sides = [at(VALLEY_STEP), at(-VALLEY_STEP)];
     let side_r = obj.residuals_many(params, &[to_si(&sides[0]), to_si(&sides[1])]);
     let mut best: Option<(Vec<f64>, Vec<f64>)> = None;
@@ -838,13 +846,10 @@ fn covariance(
     s2: f64,
 ) -> (DMatrix<f64>, usize) {
     let p = params.len();
-    let jtj = DMatrix::from_fn(p, p, |i, j| {
-        jac[i].iter().zip(&jac[j]).map(|(x, y)| x * y).sum::<f64>()
-    });
+    let jtj = gram(jac);
     let eigen = SymmetricEigen::new(jtj);
     let largest = eigen.eigenvalues.amax();
-    let to_si =
-        |z: &[f64]| -> Vec<f64> { params.iter().zip(z).map(|(fp, zi)| fp.value(*zi)).collect() };
+    let to_si = |z: &[f64]| si_values(params, z);
     let mut curvature = eigen.eigenvalues.clone();
     let mut profiled = 0;
     let sloppiest = eigen.eigenvalues.imin();
