@@ -80,7 +80,7 @@ impl Diagnosis {
         steps.push(("calibrated".to_string(), 100.0 * self.calibrated.error));
         if let Some(best) = self.best().filter(|c| c.error.is_finite()) {
             steps.push((
-                format!("+{} on {}", best.effect, best.block),
+                servoscope_engine::effect::version_label(&best.effect, &best.block),
                 100.0 * best.error,
             ));
         }

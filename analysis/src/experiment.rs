@@ -11,6 +11,7 @@ use servoscope_engine::model::Model;
 use servoscope_engine::registry::Registry;
 use servoscope_engine::simulate::{simulate, Inputs, RunSpec, Series};
 use servoscope_engine::trace::Trace;
+use std::fmt;
 use std::path::Path;
 
 /// One measured run: the data, and parameter values that belong to it (e.g. the load
@@ -47,6 +48,128 @@ impl Experiment {
 pub fn data_key(exps: &[Experiment]) -> String {
     let names: Vec<&str> = exps.iter().map(|e| e.name.as_str()).collect();
     names.join(",")
+}
+
+/// The experiments whose names match any of `patterns` (`*` matches any run of
+/// characters), in their order; all of them when there are no patterns. A pattern that
+/// matches nothing is an error listing the names there are.
+pub fn select_runs(exps: Vec<Experiment>, patterns: &[String]) -> Result<Vec<Experiment>> {
+    if patterns.is_empty() {
+        return Ok(exps);
+    }
+    if let Some(p) = patterns
+        .iter()
+        .find(|p| !exps.iter().any(|e| wildcard_match(p, &e.name)))
+    {
+        let names: Vec<&str> = exps.iter().map(|e| e.name.as_str()).collect();
+        return Err(Error::Usage(format!(
+            "--runs '{p}' matches no experiment (there are: {})",
+            names.join(", ")
+        )));
+    }
+    Ok(exps
+        .into_iter()
+        .filter(|e| patterns.iter().any(|p| wildcard_match(p, &e.name)))
+        .collect())
+}
+
+/// `*` matches any run of characters; everything else matches itself.
+fn wildcard_match(pattern: &str, name: &str) -> bool {
+    match pattern.split_once('*') {
+        None => pattern == name,
+        Some((head, rest)) => {
+            name.starts_with(head)
+                && (0..=name.len() - head.len()).any(|i| {
+                    name.is_char_boundary(head.len() + i)
+                        && wildcard_match(rest, &name[head.len() + i..])
+                })
+        }
+    }
+}
+
+/// Inports of a model that an experiment's data leave at their default values.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Undriven {
+    /// The data file, as messages name it.
+    pub source: String,
+    /// `(inport, default value in SI, " " and its SI unit or nothing for a signal)`.
+    pub inports: Vec<(String, f64, String)>,
+}
+
+impl fmt::Display for Undriven {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let list: Vec<String> = self
+            .inports
+            .iter()
+            .map(|(name, default, unit)| format!("{name} = {default}{unit}"))
+            .collect();
+        write!(
+            f,
+            "{}: no column drives {}, kept at the default: {}; bind a column with --map NAME=COLUMN",
+            self.source,
+            if self.inports.len() == 1 { "this inport" } else { "these inports" },
+            list.join(", ")
+        )
+    }
+}
+
+/// Checks that the experiments drive `model`: data that drive none of its inports would
+/// play the defaults and compare nothing the bench did, so they are an error naming the
+/// inports, the file's columns and how to bind them. The inports that some data leave
+/// undriven come back, one entry per experiment, for the caller to warn about.
+pub fn check_inputs(model: &Model, exps: &[Experiment]) -> Result<Vec<Undriven>> {
+    let inports = &model.diagram.inports;
+    let mut undriven = Vec::new();
+    if inports.is_empty() {
+        return Ok(undriven);
+    }
+    for e in exps {
+        let missing: Vec<_> = inports
+            .iter()
+            .filter(|i| e.table.column(&i.name).is_none())
+            .collect();
+        if missing.len() == inports.len() {
+            let names: Vec<&str> = inports.iter().map(|i| i.name.as_str()).collect();
+            return Err(Error::Data(format!(
+                "{}: no column drives an inport of the model (inports: {}; columns: {}); \
+                 name a column after an inport or bind one with --map {}=COLUMN",
+                e.table.source,
+                names.join(", "),
+                e.table.header.join(", "),
+                names[0]
+            )));
+        }
+        if !missing.is_empty() {
+            undriven.push(Undriven {
+                source: e.table.source.clone(),
+                inports: missing
+                    .iter()
+                    .map(|i| {
+                        let unit = match i.quantity.si_unit() {
+                            "1" => String::new(),
+                            u => format!(" {u}"),
+                        };
+                        (i.name.clone(), i.default, unit)
+                    })
+                    .collect(),
+            });
+        }
+    }
+    Ok(undriven)
+}
+
+/// The first of `inports` that the experiment drives with a varying signal, and its
+/// values: the input that frequency responses and cross-correlations are taken from.
+pub fn first_varying_input<'a>(
+    exp: &'a Experiment,
+    inports: &[String],
+) -> Option<(&'a str, &'a [f64])> {
+    inports.iter().find_map(|n| {
+        let (name, c) = exp.table.columns.get_key_value(n)?;
+        c.iter()
+            .any(|v| *v != c[0])
+            .then_some((name.as_str(), c.as_slice()))
+    })
 }
 
 /// A suite file (RON): experiments with their column maps and parameter values.
@@ -171,4 +294,75 @@ pub fn run_compiled(
         probes: probes.to_vec(),
     };
     simulate(compiled, sim, &mut inputs, &spec, progress)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::Table;
+
+    /// A model with a signal inport `u` and a force inport `f` (default 5 N).
+    fn two_inports() -> Model {
+        Model::from_text(
+            r#"Model(
+                inports: [(name: "u", quantity: signal), (name: "f", quantity: force, default: 5.0)],
+                outports: [(name: "y", from: "g.y")],
+                blocks: {"g": (kind: "gain", params: {"k": 1.0})},
+                wires: [(from: "u", to: ["g.u"])],
+            )"#,
+            "two.ron",
+        )
+        .unwrap()
+    }
+
+    fn experiment(name: &str, columns: &[&str]) -> Experiment {
+        let time = vec![0.0, 0.1, 0.2];
+        let columns = columns
+            .iter()
+            .map(|c| (c.to_string(), vec![0.0, 1.0, 1.0]))
+            .collect();
+        Experiment {
+            name: name.into(),
+            table: Table::from_si(&format!("{name}.csv"), time, columns),
+            overrides: Scope::new(),
+        }
+    }
+
+    #[test]
+    fn data_must_drive_an_inport_and_the_undriven_ones_are_named() {
+        let model = two_inports();
+        let full = experiment("full", &["u", "f", "y"]);
+        let partial = experiment("partial", &["u", "y"]);
+        let undriven = check_inputs(&model, &[full, partial]).unwrap();
+        assert_eq!(
+            undriven,
+            [Undriven {
+                source: "partial.csv".into(),
+                inports: vec![("f".into(), 5.0, " N".into())],
+            }]
+        );
+        assert!(
+            undriven[0].to_string().contains("f = 5 N"),
+            "{}",
+            undriven[0]
+        );
+        let none = experiment("none", &["command", "y"]);
+        let e = check_inputs(&model, &[none]).unwrap_err().to_string();
+        assert!(
+            e.contains("none.csv: no column drives an inport of the model (inports: u, f; columns: t, command, y)")
+                && e.contains("--map u=COLUMN"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn wildcards_match_runs_of_characters() {
+        assert!(wildcard_match("L1_*", "L1_P3"));
+        assert!(wildcard_match("*_P3", "L4_P3"));
+        assert!(wildcard_match("L*P*", "L2_P1"));
+        assert!(wildcard_match("sweep_small", "sweep_small"));
+        assert!(!wildcard_match("L1_*", "L4_P1"));
+        assert!(!wildcard_match("L1", "L1_P1"));
+        assert!(wildcard_match("*", ""));
+    }
 }

@@ -232,6 +232,27 @@ pub fn coherence(input: &[f64], output: &[f64], fs: f64, nseg: usize) -> (Vec<f6
     (r.freq, r.coherence)
 }
 
+/// How measured frequency responses are estimated and when one is worth showing.
+#[derive(Clone, Debug, Serialize)]
+pub struct FrfSettings {
+    /// Welch segment length (samples) of the H1 estimate.
+    pub segment: usize,
+    /// Coherence below which a measured bin is not trusted.
+    pub min_coherence: f64,
+    /// A response is shown only with more coherent bins than this.
+    pub min_coherent_bins: usize,
+}
+
+impl Default for FrfSettings {
+    fn default() -> Self {
+        FrfSettings {
+            segment: 1024,
+            min_coherence: 0.9,
+            min_coherent_bins: 8,
+        }
+    }
+}
+
 /// A model response against a measured one, on the measured frequencies that the
 /// model covers.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]

@@ -5,7 +5,9 @@
 //! They hold no state and print nothing; the CLI, the editor and the bindings present
 //! their results.
 
+pub mod apply;
 pub mod arx;
+pub mod calibrate;
 pub mod diagnose;
 pub mod experiment;
 pub mod fit;
@@ -18,6 +20,7 @@ pub mod report;
 pub mod synth;
 pub mod whiteness;
 
+pub use apply::{apply_effect, Applied, ApplyOptions};
 pub use diagnose::{diagnose, Candidate, DiagnoseOptions, Diagnosis};
 pub use experiment::{Experiment, Suite};
 pub use fit::{fit, uncertain_params, FitOptions, FitParam, FitResult, Objective};

@@ -10,7 +10,12 @@ use crate::freq::Frf;
 use nalgebra::{Complex, DMatrix, DVector};
 use serde::Serialize;
 use servoscope_engine::compiled::Compiled;
+use servoscope_engine::diagram::Simulation;
 use servoscope_engine::error::{Error, Result};
+use servoscope_engine::expr::Scope;
+use servoscope_engine::model::Model;
+use servoscope_engine::registry::Registry;
+use servoscope_engine::simulate::{simulate, Inputs, RunSpec, Series};
 
 /// Relative step of the central differences (about the cube root of the rounding error).
 const REL_STEP: f64 = 1e-5;
@@ -136,6 +141,52 @@ pub fn linearize(model: &mut Compiled, t: f64, x0: &[f64], u0: &[f64]) -> Result
         x0: x0.to_vec(),
         u0: u0.to_vec(),
     })
+}
+
+/// How long a model is held at its operating point before it is linearised (s).
+pub const SETTLE_TIME: f64 = 1.0;
+
+/// `model` linearised where it comes to rest with its inports held constant: at their
+/// defaults, or at the values of `at` (SI, by inport name). It is simulated for
+/// [`SETTLE_TIME`] and linearised at the final state, from time zero.
+pub fn linearize_settled(
+    model: &Model,
+    registry: &Registry,
+    overrides: &Scope,
+    sim: &Simulation,
+    at: &Scope,
+) -> Result<LinearModel> {
+    let mut compiled = model.compile(registry, overrides)?;
+    let mut u0: Vec<f64> = compiled.inputs().iter().map(|i| i.default).collect();
+    for (name, v) in at {
+        let i = compiled
+            .inputs()
+            .iter()
+            .position(|p| &p.name == name)
+            .ok_or_else(|| {
+                let names: Vec<&str> = compiled.inputs().iter().map(|p| p.name.as_str()).collect();
+                Error::Usage(format!(
+                    "no inport '{name}' to hold (inports: {})",
+                    names.join(", ")
+                ))
+            })?;
+        u0[i] = *v;
+    }
+    let mut inputs = Inputs {
+        series: u0
+            .iter()
+            .map(|v| Some(Series::new(vec![0.0, SETTLE_TIME], vec![*v, *v])))
+            .collect(),
+    };
+    let spec = RunSpec {
+        t_start: 0.0,
+        t_end: SETTLE_TIME,
+        output_times: Some(vec![SETTLE_TIME]),
+        ..RunSpec::default()
+    };
+    let x0 = simulate(&mut compiled, sim, &mut inputs, &spec, &mut |_| true)?.final_state;
+    let mut fresh = model.compile(registry, overrides)?;
+    linearize(&mut fresh, 0.0, &x0, &u0)
 }
 
 /// Frequency response G_jk(j 2 pi f) from input `input` to output `output` of the

@@ -10,8 +10,9 @@
 //! region counts only when the ratio exceeds `min_ratio` and its
 //! residual stands above the noise.
 
+use crate::experiment::Experiment;
 use crate::freq::hann;
-use crate::metrics::{ChannelFit, ExperimentFit};
+use crate::metrics::{ChannelFit, Comparison, ExperimentFit};
 use rustfft::num_complex::Complex64;
 use rustfft::FftPlanner;
 use serde::Serialize;
@@ -700,6 +701,57 @@ pub fn rank(mut regions: Vec<Region>, max: usize) -> Vec<Region> {
     regions.sort_by(|a, b| b.ratio.total_cmp(&a.ratio));
     regions.truncate(max);
     regions
+}
+
+/// Which regions a comparison shows: the search thresholds, and how many regions are
+/// kept, frequency bands counted apart so that they do not crowd out the rest.
+#[derive(Clone, Debug, Serialize)]
+pub struct RegionPolicy {
+    pub options: RegionOptions,
+    /// Most regions kept that are not frequency bands.
+    pub max_regions: usize,
+    /// Most frequency bands kept.
+    pub max_bands: usize,
+}
+
+impl Default for RegionPolicy {
+    fn default() -> Self {
+        RegionPolicy {
+            options: RegionOptions::default(),
+            max_regions: 8,
+            max_bands: 3,
+        }
+    }
+}
+
+/// Where the model of a comparison fails: the regions of every experiment (the
+/// experiments' columns named in `inports` are its inputs) and between experiments,
+/// strongest first within the two families of `policy`, the bands after the rest.
+pub fn comparison_regions(
+    cmp: &Comparison,
+    exps: &[Experiment],
+    inports: &[String],
+    policy: &RegionPolicy,
+) -> Vec<Region> {
+    let opts = &policy.options;
+    let mut all = Vec::new();
+    for fit in &cmp.experiments {
+        let Some(exp) = exps.iter().find(|e| e.name == fit.name) else {
+            continue;
+        };
+        let inputs: Vec<(String, Vec<f64>)> = inports
+            .iter()
+            .filter_map(|n| exp.table.column(n).map(|c| (n.clone(), c.to_vec())))
+            .collect();
+        all.extend(failure_regions(fit, &inputs, opts));
+    }
+    all.extend(experiment_regions(&cmp.experiments, opts));
+    let (bands, rest): (Vec<Region>, Vec<Region>) = all
+        .into_iter()
+        .partition(|r| matches!(r.kind, RegionKind::Band { .. }));
+    let mut out = rank(rest, policy.max_regions);
+    out.extend(rank(bands, policy.max_bands));
+    out
 }
 
 #[cfg(test)]

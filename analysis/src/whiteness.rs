@@ -3,6 +3,8 @@
 //! autocorrelation against the 99 % bounds +-2.58/sqrt(N), the Ljung-Box portmanteau
 //! statistic, and the input-residual cross-correlation test.
 
+use crate::experiment::{first_varying_input, Experiment};
+use crate::metrics::Comparison;
 use serde::Serialize;
 
 /// Two-sided 99 % normal quantile.
@@ -177,6 +179,48 @@ pub fn independence(u: &[f64], e: &[f64], max_lag: usize) -> Option<Independence
         s_threshold,
         n,
     })
+}
+
+/// How many lags the residual tests of a comparison look at.
+pub const RESIDUAL_LAGS: usize = 25;
+
+/// The residual tests of one experiment and channel of a comparison.
+#[derive(Clone, Debug, Serialize)]
+pub struct ResidualTests {
+    pub experiment: String,
+    pub channel: String,
+    /// `None` when the record is too short.
+    pub whiteness: Option<Whiteness>,
+    /// Against the experiment's first varying input, by name; `None` without one.
+    pub independence: Option<(String, Independence)>,
+}
+
+/// Whiteness of every residual of `cmp`, and its independence of the first varying
+/// input (of `inports`) of its experiment, over [`RESIDUAL_LAGS`] lags.
+pub fn residual_tests(
+    cmp: &Comparison,
+    exps: &[Experiment],
+    inports: &[String],
+) -> Vec<ResidualTests> {
+    let mut out = Vec::new();
+    for e in &cmp.experiments {
+        let input = exps
+            .iter()
+            .find(|x| x.name == e.name)
+            .and_then(|x| first_varying_input(x, inports));
+        for (c, ch) in e.channels.iter().enumerate() {
+            let r = e.residual(c);
+            out.push(ResidualTests {
+                experiment: e.name.clone(),
+                channel: ch.channel.clone(),
+                whiteness: whiteness(&r, RESIDUAL_LAGS),
+                independence: input.and_then(|(name, u)| {
+                    independence(u, &r, RESIDUAL_LAGS).map(|t| (name.to_string(), t))
+                }),
+            });
+        }
+    }
+    out
 }
 
 #[cfg(test)]

@@ -108,6 +108,12 @@ impl Effect {
     }
 }
 
+/// The label of the model version that adds `effect` to `block`, as histories and
+/// error ladders show it: `+sensor_lag on sensor`.
+pub fn version_label(effect: &str, block: &str) -> String {
+    format!("+{effect} on {block}")
+}
+
 /// Sets block parameters to refer to model parameters: `pairs` of (block param, model param).
 pub fn bind(d: &mut Diagram, block: &str, pairs: &[(&str, &str)]) -> Result<(), String> {
     let b = d

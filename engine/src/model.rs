@@ -3,7 +3,7 @@
 
 use crate::compile::{compile, resolve_parameters, Source};
 use crate::compiled::Compiled;
-use crate::diagram::Diagram;
+use crate::diagram::{set_parameters_si, Diagram};
 use crate::error::Result;
 use crate::expr::Scope;
 use crate::load::{load_diagram, parse_diagram};
@@ -48,5 +48,17 @@ impl Model {
     /// The model parameters in SI, with overrides applied.
     pub fn parameters(&self, overrides: &Scope) -> Result<Scope> {
         resolve_parameters(&self.diagram, overrides, &self.source)
+    }
+    /// The model with `overrides` (SI) written into its parameters, so that what starts
+    /// from the model's own values (a calibration, a diagnosis) starts there and what is
+    /// not fitted keeps them. A name that is no parameter is an error.
+    pub fn with_overrides(&self, overrides: &Scope) -> Result<Model> {
+        self.parameters(overrides)?;
+        let mut diagram = self.diagram.clone();
+        set_parameters_si(&mut diagram, overrides);
+        Ok(Model {
+            diagram,
+            source: self.source.clone(),
+        })
     }
 }

@@ -1,7 +1,8 @@
 //! The report: a self-contained HTML page (index.html) with SVG plots beside it and a
-//! machine-readable summary.json, written atomically into one directory. The CLI fills a
-//! [`Report`]; this module only lays it out.
+//! machine-readable summary.json, written atomically into one directory. [`assemble`]
+//! fills a [`Report`] from comparisons and diagnoses; this module lays it out.
 
+pub mod assemble;
 pub mod html;
 pub mod plot;
 
@@ -12,6 +13,8 @@ use crate::regions::{Region, RegionKind};
 use serde::Serialize;
 use servoscope_engine::error::{Error, Result};
 use std::path::{Path, PathBuf};
+
+pub use assemble::{bode_plots, comparison_report, diagnosis_report, error_table};
 
 /// A plain table of text cells.
 #[derive(Clone, Debug, Default, Serialize)]
