@@ -1,6 +1,9 @@
 //! Command-line arguments.
 
+use crate::values::{self, Assignment};
 use clap::{Args, Parser, Subcommand};
+use servoscope_analysis::io::ColumnMap;
+use servoscope_engine::effect::Effect;
 use std::path::PathBuf;
 
 #[derive(Parser, Debug)]
@@ -62,8 +65,8 @@ pub struct BodeArgs {
     #[arg(long)]
     pub to: String,
     /// Operating point: inport values (SI), e.g. --at f_load=-2000.
-    #[arg(long = "at", value_name = "NAME=VALUE")]
-    pub at: Vec<String>,
+    #[arg(long = "at", value_name = "NAME=VALUE", value_parser = values::assignment)]
+    pub at: Vec<Assignment>,
     /// Frequency range (Hz) and points.
     #[arg(long, default_value_t = 0.5)]
     pub f_lo: f64,
@@ -99,8 +102,8 @@ pub struct ArxArgs {
     /// Extended least squares with this many noise-model terms (ARMAX).
     #[arg(long, default_value_t = 0)]
     pub nc: usize,
-    #[arg(long = "map", value_name = "NAME=COLUMN[:UNIT]")]
-    pub map: Vec<String>,
+    #[arg(long = "map", value_name = "NAME=COLUMN[:UNIT]", value_parser = values::column_map)]
+    pub map: Vec<ColumnMap>,
 }
 
 #[derive(Args, Debug)]
@@ -111,8 +114,8 @@ pub struct DiagnoseArgs {
     #[command(flatten)]
     pub sim: SimArgs,
     /// Only these effects (comma separated ids).
-    #[arg(long, value_delimiter = ',')]
-    pub only: Vec<String>,
+    #[arg(long, value_delimiter = ',', value_name = "EFFECT", value_parser = values::effect)]
+    pub only: Vec<Effect>,
     #[arg(long)]
     pub json: Option<PathBuf>,
     #[arg(long)]
@@ -123,8 +126,8 @@ pub struct DiagnoseArgs {
 pub struct ApplyArgs {
     pub model: PathBuf,
     /// Effect id (see `servoscope effects`).
-    #[arg(long)]
-    pub effect: String,
+    #[arg(long, value_parser = values::effect)]
+    pub effect: Effect,
     /// Block to attach it to (needed when several blocks qualify).
     #[arg(long)]
     pub block: Option<String>,
@@ -184,8 +187,8 @@ pub struct SimArgs {
     #[arg(long)]
     pub rtol: Option<f64>,
     /// Set a model parameter (SI): --set beta=1.1e9.
-    #[arg(long = "set", value_name = "NAME=VALUE")]
-    pub set: Vec<String>,
+    #[arg(long = "set", value_name = "NAME=VALUE", value_parser = values::assignment)]
+    pub set: Vec<Assignment>,
 }
 
 /// Measured data: CSV files (or a suite) and column bindings.
@@ -198,8 +201,8 @@ pub struct DataArgs {
     #[arg(long)]
     pub suite: Option<PathBuf>,
     /// Bind a model name to a CSV column: --map x=EXP_PosFb:mm.
-    #[arg(long = "map", value_name = "NAME=COLUMN[:UNIT]")]
-    pub map: Vec<String>,
+    #[arg(long = "map", value_name = "NAME=COLUMN[:UNIT]", value_parser = values::column_map)]
+    pub map: Vec<ColumnMap>,
     /// Keep only the experiments whose names match (comma separated, `*` wildcard), e.g.
     /// fit on some runs and compare on others: --runs 'L1_*,L2_*'.
     #[arg(long, value_delimiter = ',', value_name = "PATTERN")]

@@ -2,6 +2,7 @@
 
 mod args;
 mod commands;
+mod values;
 
 use clap::Parser;
 
@@ -20,7 +21,17 @@ fn main() {
             .unwrap_or_default();
         eprintln!("servoscope: internal error: {msg}{at}; please report it");
     }));
-    let cli = args::Cli::parse();
+    let cli = args::Cli::try_parse().unwrap_or_else(|e| {
+        // A value that does not parse (`--set beta`) gets the one-line error of any other
+        // bad input; help, version and usage errors are clap's.
+        if e.kind() != clap::error::ErrorKind::ValueValidation {
+            e.exit()
+        }
+        let text = e.to_string();
+        let line = text.lines().next().unwrap_or_default();
+        eprintln!("servoscope: {line}");
+        std::process::exit(1);
+    });
     if let Err(e) = commands::dispatch(cli) {
         let line = e.to_string().replace('\n', " ");
         eprintln!("servoscope: error: {line}");

@@ -93,6 +93,25 @@ fn errors_are_one_line_and_leave_existing_outputs_alone() {
     );
     let (ok, _, err) = servoscope(&["run", &model(), "--set", "bta=1e9"], dir.path());
     assert!(!ok && err.contains("did you mean 'beta'"), "{err}");
+    // Values that do not parse are refused before anything runs, in one line.
+    for (args, expected) in [
+        (vec!["run", "m.ron", "--set", "beta"], "NAME=VALUE"),
+        (vec!["run", "m.ron", "--map", "x_cmd"], "NAME=COLUMN"),
+        (
+            vec!["apply", "m.ron", "--effect", "sensor_lgs", "-o", "x.ron"],
+            "did you mean 'sensor_lag'",
+        ),
+        (
+            vec!["diagnose", "m.ron", "--only", "sensor_lag,nope"],
+            "unknown effect 'nope'",
+        ),
+    ] {
+        let (ok, _, err) = servoscope(&args, dir.path());
+        assert!(
+            !ok && err.trim().lines().count() == 1 && err.contains(expected),
+            "{args:?}: {err}"
+        );
+    }
 }
 
 #[test]
@@ -239,6 +258,111 @@ fn apply_keeps_the_model_history_and_the_report_draws_it_as_the_ladder() {
     ] {
         assert!(ladder.contains(label), "{label} missing from the ladder");
     }
+}
+
+/// The error of a line of `diagnose` or `apply` output that starts with `prefix` and
+/// then gives a percentage: "baseline     error 1.2345 %", "error 1.2345 % -> ...".
+fn percent_after(out: &str, prefix: &str) -> f64 {
+    let line = out
+        .lines()
+        .find(|l| l.starts_with(prefix))
+        .unwrap_or_else(|| panic!("no line '{prefix}' in {out}"));
+    let words: Vec<&str> = line.split_whitespace().collect();
+    let at = words.iter().position(|w| *w == "error").unwrap() + 1;
+    words[at].parse().unwrap()
+}
+
+#[test]
+fn set_reaches_the_model_that_diagnose_and_apply_start_from() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path();
+    let model = model();
+    let run = |line: &str| {
+        let args: Vec<&str> = line
+            .split_whitespace()
+            .map(|w| if w == "MODEL" { model.as_str() } else { w })
+            .collect();
+        let (ok, out, err) = servoscope(&args, p);
+        assert!(ok, "{line}: {err}");
+        out
+    };
+    // Measurements of the reference actuator with half its position gain (Kp has no
+    // bounds: no calibration moves it).
+    std::fs::write(p.join("cmd.csv"), step_command()).unwrap();
+    run("run MODEL --data cmd.csv --set Kp=2000 -o truth.csv");
+    let truth = std::fs::read_to_string(p.join("truth.csv")).unwrap();
+    std::fs::write(
+        p.join("bench.csv"),
+        with_measured_x(&step_command(), &truth),
+    )
+    .unwrap();
+
+    let diagnose = "diagnose MODEL --data bench.csv --only sensor_lag";
+    let nominal = percent_after(&run(diagnose), "baseline");
+    let set = percent_after(&run(&format!("{diagnose} --set Kp=2000")), "baseline");
+    assert!(
+        nominal > 1.0 && set < 1e-3,
+        "nominal {nominal} %, set {set} %"
+    );
+
+    let out = run("apply MODEL --effect sensor_lag --data bench.csv --set Kp=2000 -o lag.ron");
+    let before = percent_after(&out, "error");
+    assert!(before < 1e-3, "{out}");
+    let lag = servoscope_engine::load::load_diagram(&p.join("lag.ron")).unwrap();
+    assert_eq!(lag.parameters["Kp"].value, 2000.0.into());
+    assert!(lag.history[0].error_percent < 1e-3, "{:?}", lag.history);
+}
+
+/// Data whose columns drive none of the model's inports stop every command that plays
+/// data into the model, before any simulation; a file that drives only some of them
+/// runs with a warning that names the others.
+#[test]
+fn data_that_drive_no_inport_are_refused_and_partial_data_warned_about() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path();
+    std::fs::copy(
+        root().join("tests/bad_inputs/undriven.csv"),
+        p.join("undriven.csv"),
+    )
+    .unwrap();
+    let model = model();
+    for cmd in [
+        "run MODEL --data undriven.csv -o out.csv",
+        "compare MODEL --data undriven.csv",
+        "fit MODEL --data undriven.csv -o fitted.ron",
+        "diagnose MODEL --data undriven.csv",
+        "apply MODEL --effect sensor_lag --data undriven.csv -o applied.ron",
+    ] {
+        let args: Vec<&str> = cmd
+            .split_whitespace()
+            .map(|w| if w == "MODEL" { model.as_str() } else { w })
+            .collect();
+        let (ok, _, err) = servoscope(&args, p);
+        assert!(!ok, "{cmd} accepted data that drive nothing");
+        assert_eq!(err.trim().lines().count(), 1, "{cmd}: {err}");
+        assert!(
+            err.contains("inports: x_cmd, f_load; columns: time, command")
+                && err.contains("--map x_cmd=COLUMN"),
+            "{cmd}: {err}"
+        );
+    }
+    assert!(["out.csv", "fitted.ron", "applied.ron"]
+        .iter()
+        .all(|f| !p.join(f).exists()));
+
+    std::fs::write(
+        p.join("x_only.csv"),
+        "t,x_cmd\n0,0\n0.01,0.001\n0.02,0.001\n",
+    )
+    .unwrap();
+    let (ok, _, err) = servoscope(&["run", &model, "--data", "x_only.csv", "-o", "out.csv"], p);
+    assert!(ok, "{err}");
+    assert!(
+        err.contains(
+            "warning: x_only.csv: no column drives this inport, kept at the default: f_load = 0 N"
+        ),
+        "{err}"
+    );
 }
 
 #[test]

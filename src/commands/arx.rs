@@ -3,18 +3,12 @@
 use crate::args::ArxArgs;
 use servoscope_analysis::arx::{arx as fit_arx, els, fit_percent};
 use servoscope_analysis::experiment::Experiment;
-use servoscope_analysis::io::ColumnMap;
 use servoscope_analysis::whiteness::whiteness;
 use servoscope_engine::{Error, Result};
 
 pub fn arx(a: &ArxArgs) -> Result<()> {
-    let maps = a
-        .map
-        .iter()
-        .map(|m| m.parse::<ColumnMap>())
-        .collect::<Result<Vec<_>>>()?;
     let load = |p: &std::path::Path| -> Result<(Vec<f64>, Vec<f64>)> {
-        let e = Experiment::from_file(p, &maps)?;
+        let e = Experiment::from_file(p, &a.map)?;
         e.table.require(&[&a.input, &a.output])?;
         Ok((
             e.table.column(&a.input).unwrap_or_default().to_vec(),

@@ -1,46 +1,20 @@
 //! `servoscope bode MODEL --from x_cmd --to x`: the model linearised at an operating
 //! point (at rest, settled), and its frequency response.
 
-use super::common::{load_model, overrides, registry};
+use super::common::{load_model, overrides, registry, settings};
 use crate::args::BodeArgs;
-use servoscope_analysis::linearize::{linearize, log_frequencies};
-use servoscope_engine::{simulate, Error, Inputs, Result, RunSpec};
+use servoscope_analysis::linearize::{linearize_settled, log_frequencies};
+use servoscope_engine::{Error, Result};
 
 pub fn bode(a: &BodeArgs) -> Result<()> {
     let model = load_model(&a.model)?;
-    let reg = registry();
-    let sets = overrides(&a.sim.set)?;
-    let mut compiled = model.compile(&reg, &sets)?;
-    let mut u0: Vec<f64> = compiled.inputs().iter().map(|i| i.default).collect();
-    for at in &a.at {
-        let (k, v) = at
-            .split_once('=')
-            .ok_or_else(|| Error::Usage(format!("--at {at}: expected NAME=VALUE")))?;
-        let i = compiled
-            .inputs()
-            .iter()
-            .position(|p| p.name == k.trim())
-            .ok_or_else(|| Error::Usage(format!("--at {at}: no inport '{k}'")))?;
-        u0[i] = servoscope_engine::expr::eval(v, &Default::default())
-            .map_err(|e| Error::Usage(format!("--at {at}: {e}")))?;
-    }
-    // Settle at the operating point (1 s of constant inputs), then linearise there.
-    let sim = super::common::settings(&model, &a.sim);
-    let mut inputs = Inputs {
-        series: u0
-            .iter()
-            .map(|v| Some(servoscope_engine::Series::new(vec![0.0, 1.0], vec![*v, *v])))
-            .collect(),
-    };
-    let spec = RunSpec {
-        t_start: 0.0,
-        t_end: 1.0,
-        output_times: Some(vec![1.0]),
-        ..RunSpec::default()
-    };
-    let x0 = simulate(&mut compiled, &sim, &mut inputs, &spec, &mut |_| true)?.final_state;
-    let mut fresh = model.compile(&reg, &sets)?;
-    let lin = linearize(&mut fresh, 0.0, &x0, &u0)?;
+    let lin = linearize_settled(
+        &model,
+        &registry(),
+        &overrides(&a.sim),
+        &settings(&model, &a.sim),
+        &crate::values::scope(&a.at),
+    )?;
     let i = lin.input_index(&a.from).ok_or_else(|| {
         Error::Usage(format!(
             "no inport '{}' (inports: {})",

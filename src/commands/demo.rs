@@ -6,13 +6,18 @@
 use super::common::{registry, write_json};
 use super::compare::print_comparison;
 use super::diagnose::{diagnosis_json, print_diagnosis};
+use servoscope_analysis::apply::candidate_version;
+use servoscope_analysis::experiment::data_key;
 use servoscope_analysis::io::write_table;
+use servoscope_analysis::regions::{comparison_regions, RegionPolicy};
+use servoscope_analysis::report::diagnosis_report;
 use servoscope_analysis::synth::{
     reference_inputs, synthesize, REFERENCE_EXPERIMENTS, REFERENCE_NOISE,
 };
 use servoscope_analysis::{compare, diagnose, DiagnoseOptions};
 use servoscope_blocks::effects::{catalog, effect};
 use servoscope_engine::diagram::set_parameters_si;
+use servoscope_engine::effect::version_label;
 use servoscope_engine::expr::Scope;
 use servoscope_engine::Model;
 use servoscope_engine::{Error, Result};
@@ -79,7 +84,8 @@ pub fn demo(out: &Path) -> Result<()> {
     let before = compare(&model, &reg, &Scope::new(), &exps, &sim)?;
     print_comparison(&before);
     let inports = model.diagram.inport_names();
-    super::report::print_regions(&super::report::regions(&before, &exps, &inports));
+    let policy = RegionPolicy::default();
+    super::report::print_regions(&comparison_regions(&before, &exps, &inports, &policy));
 
     println!("\n3. Diagnose: calibrate, then try every effect of the catalog:");
     let progress = |m: &str| eprintln!("   {m}");
@@ -100,7 +106,7 @@ pub fn demo(out: &Path) -> Result<()> {
         println!("   no significant effect found");
         return Ok(());
     };
-    let improved = Model::from_diagram(best.diagram.clone());
+    let improved = Model::from_diagram(candidate_version(&d, best, &data_key(&exps)));
     servoscope_engine::load::save_diagram(
         &improved.diagram,
         &out.join("ddv_actuator_improved.ron"),
@@ -110,9 +116,9 @@ pub fn demo(out: &Path) -> Result<()> {
     for (label, e) in [
         ("baseline", before.error),
         ("calibrated", d.calibrated.error),
-        (&*format!("+{}", best.effect), after.error),
+        (&*version_label(&best.effect, &best.block), after.error),
     ] {
-        println!("     {label:<22} {:8.4} %", 100.0 * e);
+        println!("     {label:<30} {:8.4} %", 100.0 * e);
     }
     println!(
         "   hidden truth: {HIDDEN_EFFECT} with {}",
@@ -126,19 +132,13 @@ pub fn demo(out: &Path) -> Result<()> {
         "   improved model -> {}",
         out.join("ddv_actuator_improved.ron").display()
     );
-    let regions = d
-        .calibrated
-        .comparison
-        .as_ref()
-        .map(|c| super::report::regions(c, &exps, &inports))
-        .unwrap_or_default();
-    super::report::diagnosis_report(
-        &out.join("report"),
+    let report = diagnosis_report(
         "Servoscope demo: finding the missing physics",
         &d,
-        Some(&after),
-        regions,
+        &exps,
+        &inports,
         &[],
-    )?;
-    Ok(())
+        &policy,
+    );
+    super::report::write(&out.join("report"), &report)
 }

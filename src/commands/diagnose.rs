@@ -1,16 +1,18 @@
 //! `servoscope diagnose` (which effect is missing), `apply` (add it and fit it) and
 //! `effects` (the catalog).
 
-use super::common::{experiments, load_model, registry, require_data, settings, write_json};
+use super::common::{
+    experiments, experiments_for, guard_output, load_model, overrides, registry, require_data,
+    settings, warn_undriven, write_json, Status,
+};
 use crate::args::{ApplyArgs, DiagnoseArgs};
-use servoscope_analysis::diagnose::{fit_model, with_values};
 use servoscope_analysis::experiment::data_key;
-use servoscope_analysis::fit::noise_map;
-use servoscope_analysis::{diagnose as run_diagnose, DiagnoseOptions, Diagnosis, FitOptions};
-use servoscope_blocks::effects::{catalog, effect};
-use servoscope_engine::Model;
-use servoscope_engine::{Error, Result};
-use std::sync::Mutex;
+use servoscope_analysis::regions::RegionPolicy;
+use servoscope_analysis::report::diagnosis_report;
+use servoscope_analysis::{apply_effect, ApplyOptions};
+use servoscope_analysis::{diagnose as run_diagnose, DiagnoseOptions, Diagnosis};
+use servoscope_blocks::effects::catalog;
+use servoscope_engine::Result;
 
 pub fn list_effects() -> Result<()> {
     for e in catalog() {
@@ -31,25 +33,15 @@ pub fn list_effects() -> Result<()> {
 }
 
 pub fn diagnose(a: &DiagnoseArgs) -> Result<()> {
-    let model = load_model(&a.model)?;
-    let exps = experiments(&a.data)?;
+    let model = load_model(&a.model)?.with_overrides(&overrides(&a.sim))?;
+    let exps = experiments_for(&model, &a.data)?;
     require_data(&exps, "diagnose")?;
     let sim = settings(&model, &a.sim);
     let opts = DiagnoseOptions {
-        only: a.only.clone(),
+        only: a.only.iter().map(|e| e.id.to_string()).collect(),
         ..DiagnoseOptions::default()
     };
-    let bar = super::common::progress_bar("diagnosing");
-    let bar_lock = Mutex::new(bar);
-    let started = std::time::Instant::now();
-    let progress = |msg: &str| {
-        if let Ok(b) = bar_lock.lock() {
-            match b.as_ref() {
-                Some(b) => b.set_message(msg.trim().to_string()),
-                None => eprintln!("[{:6.1} s] {msg}", started.elapsed().as_secs_f64()),
-            }
-        }
-    };
+    let status = Status::new("diagnosing");
     let d = run_diagnose(
         &model,
         &registry(),
@@ -57,11 +49,9 @@ pub fn diagnose(a: &DiagnoseArgs) -> Result<()> {
         &exps,
         &sim,
         &opts,
-        &progress,
+        &|m: &str| status.line(m),
     )?;
-    if let Ok(Some(b)) = bar_lock.lock().map(|b| b.clone()) {
-        b.finish_and_clear();
-    }
+    status.finish();
     print_diagnosis(&d);
     let history = model.diagram.ladder(&data_key(&exps));
     if !history.is_empty() {
@@ -75,22 +65,15 @@ pub fn diagnose(a: &DiagnoseArgs) -> Result<()> {
         write_json(p, &diagnosis_json(&d))?;
     }
     if let Some(dir) = &a.report {
-        let inports = model.diagram.inport_names();
-        let regions = d
-            .calibrated
-            .comparison
-            .as_ref()
-            .map(|c| super::report::regions(c, &exps, &inports))
-            .unwrap_or_default();
-        let improved = d.best().and_then(|c| c.comparison.as_ref());
-        super::report::diagnosis_report(
-            dir,
+        let report = diagnosis_report(
             &format!("Diagnosis of {}", a.model.display()),
             &d,
-            improved,
-            regions,
+            &exps,
+            &model.diagram.inport_names(),
             &history,
-        )?;
+            &RegionPolicy::default(),
+        );
+        super::report::write(dir, &report)?;
     }
     Ok(())
 }
@@ -175,89 +158,38 @@ pub fn print_diagnosis(d: &Diagnosis) {
 
 pub fn apply(a: &ApplyArgs) -> Result<()> {
     let model = load_model(&a.model)?;
-    super::common::guard_output(&a.model, &a.out)?;
-    let e = effect(&a.effect).ok_or_else(|| {
-        let ids: Vec<&str> = catalog().iter().map(|e| e.id).collect();
-        Error::Usage(format!(
-            "unknown effect '{}'{} (effects: {})",
-            a.effect,
-            servoscope_engine::suggest::did_you_mean(&a.effect, ids.iter().copied()),
-            ids.join(", ")
-        ))
-    })?;
-    let targets = e.targets(&model.diagram);
-    let block = match (&a.block, targets.as_slice()) {
-        (Some(b), _) => b.clone(),
-        (None, [one]) => one.clone(),
-        (None, []) => {
-            return Err(Error::Usage(format!(
-                "effect '{}' attaches to {}; the model has no such block",
-                e.id,
-                e.attaches_to.join(", ")
-            )))
-        }
-        (None, many) => {
-            return Err(Error::Usage(format!(
-                "effect '{}' could go on {}; choose one with --block",
-                e.id,
-                many.join(", ")
-            )))
-        }
-    };
-    let d = e.apply(&model.diagram, &block).map_err(Error::Usage)?;
+    guard_output(&a.model, &a.out)?;
     let exps = experiments(&a.data)?;
     require_data(&exps, "apply")?;
-    let sim = settings(&model, &a.sim);
-    let reg = registry();
-    let channels = model.diagram.outport_names();
-    let noise = noise_map(&exps, &channels);
-    let before = servoscope_analysis::compare(&model, &reg, &Default::default(), &exps, &sim)?;
-    let new_model = Model {
-        diagram: d,
-        source: model.source.clone(),
-    };
-    let starts = e.start_scopes(&block);
-    let (res, params) = fit_model(
-        &new_model,
-        &reg,
+    let status = Status::new("applying");
+    let applied = apply_effect(
+        &model,
+        &registry(),
+        &a.effect,
+        a.block.as_deref(),
         &exps,
-        &sim,
-        &noise,
-        &FitOptions {
-            phase_free: true,
-            ..Default::default()
-        },
-        &starts,
-        None,
+        &settings(&model, &a.sim),
+        &overrides(&a.sim),
+        &ApplyOptions::default(),
+        &|m: &str| status.line(m),
     )?;
-    for (i, p) in params.iter().enumerate() {
+    status.finish();
+    warn_undriven(&applied.undriven);
+    let fit = &applied.fit;
+    for (i, p) in fit.params.iter().enumerate() {
         println!(
             "    {:<16} {:.5e} +- {:.2e}",
-            p.name, res.values[i], res.std[i]
+            p.name, fit.values[i], fit.std[i]
         );
     }
-    let after = res.after.as_ref().map(|c| c.error).unwrap_or(f64::NAN);
     println!(
-        "error {:.4} % -> {:.4} % with {} on {block}",
-        100.0 * before.error,
-        100.0 * after,
-        e.id
+        "error {:.4} % -> {:.4} % with {} on {}",
+        100.0 * applied.error_before,
+        100.0 * applied.error_after,
+        a.effect.id,
+        applied.block
     );
-    let mut fitted = with_values(&new_model.diagram, &res);
-    fitted.record_version(
-        &data_key(&exps),
-        ("baseline", 100.0 * before.error),
-        (&format!("+{} on {block}", e.id), 100.0 * after),
-    );
-    super::common::write_model(
-        &Model {
-            diagram: fitted,
-            source: model.source.clone(),
-        },
-        &a.model,
-        &a.out,
-        &Default::default(),
-    )?;
+    servoscope_engine::load::save_diagram(&applied.diagram, &a.out)?;
     println!("wrote {}", a.out.display());
     Ok(())
 }

@@ -1,6 +1,6 @@
 //! `servoscope run MODEL [--data EXP.csv] ...`: simulate and write the outports.
 
-use super::common::{experiments, load_model, overrides, progress_bar, registry, settings};
+use super::common::{experiments_for, load_model, overrides, progress_bar, registry, settings};
 use crate::args::RunArgs;
 use servoscope_analysis::experiment::run_compiled;
 use servoscope_analysis::io::csv::write_table;
@@ -8,8 +8,8 @@ use servoscope_engine::{simulate, Error, Inputs, Result, RunSpec, Trace};
 
 pub fn run(a: &RunArgs) -> Result<()> {
     let model = load_model(&a.model)?;
-    let mut sets = overrides(&a.sim.set)?;
-    let exps = experiments(&a.data)?;
+    let mut sets = overrides(&a.sim);
+    let exps = experiments_for(&model, &a.data)?;
     if exps.len() > 1 {
         return Err(Error::Usage(
             "run takes one data file; use compare for several".into(),

@@ -1,0 +1,81 @@
+//! Typed values of the command-line arguments. clap parses every `--set`, `--at`,
+//! `--map`, `--effect` and `--only` with these before any command runs, so the commands
+//! receive values, never the raw strings.
+
+use servoscope_analysis::io::ColumnMap;
+use servoscope_engine::effect::Effect;
+use servoscope_engine::expr::{eval, Scope};
+use servoscope_engine::suggest::did_you_mean;
+
+/// `NAME=VALUE`: a parameter override (`--set`) or an inport value (`--at`); the value is
+/// SI or an expression with a unit (`1000 psi`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Assignment {
+    pub name: String,
+    pub value: f64,
+}
+
+pub fn assignment(text: &str) -> Result<Assignment, String> {
+    let (name, value) = text
+        .split_once('=')
+        .ok_or_else(|| "expected NAME=VALUE".to_string())?;
+    let name = name.trim();
+    if name.is_empty() {
+        return Err("NAME is empty; expected NAME=VALUE".into());
+    }
+    Ok(Assignment {
+        name: name.to_string(),
+        value: eval(value, &Scope::new()).map_err(|e| e.to_string())?,
+    })
+}
+
+/// Assignments as a scope of SI values; a later one of the same name wins.
+pub fn scope(assignments: &[Assignment]) -> Scope {
+    assignments
+        .iter()
+        .map(|a| (a.name.clone(), a.value))
+        .collect()
+}
+
+/// `NAME=COLUMN[:UNIT]`.
+pub fn column_map(text: &str) -> Result<ColumnMap, String> {
+    text.parse()
+        .map_err(|e: servoscope_engine::Error| e.to_string())
+}
+
+/// An effect id of the catalog.
+pub fn effect(id: &str) -> Result<Effect, String> {
+    let catalog = servoscope_blocks::effects::catalog();
+    catalog.iter().find(|e| e.id == id).copied().ok_or_else(|| {
+        let ids: Vec<&str> = catalog.iter().map(|e| e.id).collect();
+        format!(
+            "unknown effect '{id}'{} (effects: {})",
+            did_you_mean(id, ids.iter().copied()),
+            ids.join(", ")
+        )
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn assignments_take_si_values_or_units() {
+        let a = assignment(" beta = 1.1e9").unwrap();
+        assert_eq!((a.name.as_str(), a.value), ("beta", 1.1e9));
+        let p = assignment("p_s=100 bar").unwrap();
+        assert!((p.value - 1e7).abs() < 1e-6, "{p:?}");
+        assert!(assignment("beta").unwrap_err().contains("NAME=VALUE"));
+        assert!(assignment("=3").is_err());
+        let later = scope(&[assignment("k=1").unwrap(), assignment("k=2").unwrap()]);
+        assert_eq!(later["k"], 2.0);
+    }
+
+    #[test]
+    fn unknown_effects_get_a_suggestion() {
+        assert_eq!(effect("sensor_lag").unwrap().id, "sensor_lag");
+        let e = effect("sensor_lgs").unwrap_err();
+        assert!(e.contains("did you mean 'sensor_lag'"), "{e}");
+    }
+}
