@@ -8,11 +8,7 @@ use servoscope_fmu::FmiVersion;
 
 pub fn fmu(a: &FmuArgs) -> Result<()> {
     guard_output(&a.model, &a.out)?;
-    let mut model = load_model(&a.model)?;
-    let sets = overrides(&a.sim.set)?;
-    // Checks the names and values before writing them into the model.
-    model.parameters(&sets)?;
-    servoscope_engine::diagram::set_parameters_si(&mut model.diagram, &sets);
+    let mut model = load_model(&a.model)?.with_overrides(&overrides(&a.sim))?;
     model.diagram.simulation = settings(&model, &a.sim);
     let version = if a.fmi == "2" {
         FmiVersion::V2
