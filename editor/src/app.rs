@@ -1,26 +1,35 @@
 //! The editor's state: open documents, panels, the run in progress, the measurement
-//! and the file services. [`App::ui`] draws one frame; it works in a real window and
-//! in the kittest harness alike.
+//! and the file services. [`App::ui`] draws one frame: the panels read the state and
+//! push [`Command`]s, which [`App::run_cmd`] (in `app/command_handling.rs`) applies at
+//! the end of the frame. It works in a real window and in the kittest harness alike.
 
-use crate::canvas::{self, Action, Canvas};
+mod command_handling;
+
+use crate::canvas::{self, Canvas};
+use crate::command::Command;
 use crate::diagnose::{self, DiagnosePanel, Diagnoser};
 use crate::document::{Document, Focus};
 use crate::edit::{self, Clip};
-use crate::files::{self, Autosave, Recent, Recovery};
+use crate::files::{self, Autosave, Recent};
 use crate::inspector::{self, Inspector};
 use crate::measure::{MeasureDialog, Measurement};
 use crate::palette::Palette;
 use crate::picker::{Picker, Purpose};
 use crate::ports::{self, Interfaces};
-use crate::runner::{Poll, RunRequest, Runner};
+use crate::prompts::Prompts;
+use crate::runner::Runner;
 use crate::scopes::{Run, Scopes};
 use crate::tuning::{self, Debounce};
+use crate::{measurement_page, menus, navigate, status_bar, welcome};
 use egui::{Key, Modifiers, Ui};
 use servoscope_engine::diagram::Diagram;
 use servoscope_engine::Registry;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
+
+/// How long after the last change a document's recovery file is written.
+const AUTOSAVE_DEFAULT: Duration = Duration::from_secs(2);
 
 /// An open document with what the engine said about its current revision.
 pub struct Tab {
@@ -78,6 +87,11 @@ impl Tab {
         let source = ports::source(path, !self.doc.dirty);
         self.check = ports::check(registry, &self.doc.diagram, &source);
     }
+
+    /// What the canvas shows of this tab: its view of the document.
+    fn shown_key(&self) -> (u64, Vec<String>) {
+        (self.id, self.view.clone())
+    }
 }
 
 /// The right-hand panel's pages.
@@ -96,43 +110,71 @@ pub struct Status {
     pub error: bool,
 }
 
+/// Tabs waiting to be closed, in order; the first one with unsaved changes is asked
+/// about. `quit`: close the window once they are all gone.
+#[derive(Debug, Default)]
+struct Closing {
+    tabs: Vec<u64>,
+    quit: bool,
+}
+
+/// Blocks that an applied effect changed, marked on the canvas of their tab.
+struct Changed {
+    tab: u64,
+    blocks: Vec<String>,
+}
+
 /// The whole editor.
 pub struct App {
-    pub registry: Registry,
-    pub tabs: Vec<Tab>,
-    pub active: usize,
+    registry: Registry,
+    tabs: Vec<Tab>,
+    active: usize,
     next_id: u64,
     canvas: Canvas,
     palette: Palette,
     inspector: Inspector,
-    pub scopes: Scopes,
-    pub runner: Option<Runner>,
+    scopes: Scopes,
+    runner: Option<Runner>,
     runs: usize,
-    pub measurement: Option<Measurement>,
-    pub measure_dialog: MeasureDialog,
-    pub diagnose: DiagnosePanel,
-    pub diagnoser: Arc<dyn Diagnoser>,
-    pub live_tuning: bool,
+    /// What drives the run in progress when there is no data, in words.
+    run_note: String,
+    /// Loaded experiments; runs use the one at `shown_data`, diagnose uses them all.
+    measurements: Vec<Measurement>,
+    shown_data: usize,
+    /// Experiments still to run, for "Run each".
+    run_queue: std::collections::VecDeque<usize>,
+    /// The experiment the run in progress is on.
+    run_data: Option<usize>,
+    measure_dialog: MeasureDialog,
+    diagnose: DiagnosePanel,
+    diagnoser: Arc<dyn Diagnoser>,
+    live_tuning: bool,
     debounce: Debounce,
-    pub status: Option<Status>,
+    status: Option<Status>,
     clip: Clip,
     pastes: usize,
-    pub selected: Vec<String>,
+    /// The selected blocks of the shown view, by name (what its canvas reports).
+    selected: Vec<String>,
     /// The block the inspector shows.
-    pub inspected: Option<String>,
-    pub page: Page,
-    pub config: PathBuf,
-    pub recent: Recent,
+    inspected: Option<String>,
+    /// The tab and view the selection belongs to.
+    selection_of: Option<(u64, Vec<String>)>,
+    page: Page,
+    config: PathBuf,
+    recent: Recent,
     autosave: Autosave,
-    pub recoveries: Vec<Recovery>,
-    /// The path typed into the in-app Open / Save as dialogs, when one is shown.
-    pub open_dialog: Option<String>,
-    pub save_dialog: Option<String>,
+    prompts: Prompts,
+    closing: Closing,
+    /// The window may close (every tab was saved or discarded).
+    may_close: bool,
+    changed: Option<Changed>,
     /// Use the system's file dialogs for Open / Save as (off: the in-app ones).
-    pub native_dialogs: bool,
+    native_dialogs: bool,
     /// A file dialog asked for since the last frame.
     asked: Option<Purpose>,
     picker: Picker,
+    /// Commands sent from outside a frame (start-up arguments, tests).
+    queued: Vec<Command>,
     /// Frames left to draw without input, so node sizes settle after a rebuild.
     settle: u8,
 }
@@ -151,7 +193,11 @@ impl App {
             scopes: Scopes::default(),
             runner: None,
             runs: 0,
-            measurement: None,
+            run_note: String::new(),
+            measurements: Vec::new(),
+            shown_data: 0,
+            run_queue: Default::default(),
+            run_data: None,
             measure_dialog: MeasureDialog::default(),
             diagnose: DiagnosePanel::default(),
             diagnoser: Arc::new(diagnose::Engine),
@@ -162,36 +208,48 @@ impl App {
             pastes: 0,
             selected: Vec::new(),
             inspected: None,
+            selection_of: None,
             page: Page::Inspector,
             recent: Recent::load(&config),
-            recoveries: files::list_recoveries(&config),
+            prompts: Prompts::new(files::list_recoveries(&config)),
             config,
-            autosave: Autosave::new(Duration::from_secs(30)),
-            open_dialog: None,
-            save_dialog: None,
+            autosave: Autosave::new(AUTOSAVE_DEFAULT),
+            closing: Closing::default(),
+            may_close: false,
+            changed: None,
             native_dialogs: false,
             asked: None,
             picker: Picker::default(),
+            queued: Vec::new(),
             settle: 3,
         }
     }
 
+    // Settings.
+
+    /// How long after a change the recovery file is written (default 2 s).
     pub fn set_autosave_interval(&mut self, interval: Duration) {
         self.autosave = Autosave::new(interval);
     }
 
-    pub fn info(&mut self, text: impl Into<String>) {
-        self.status = Some(Status {
-            text: text.into(),
-            error: false,
-        });
+    /// Use the system's file dialogs (off, the default: the in-app path prompts).
+    pub fn set_native_dialogs(&mut self, on: bool) {
+        self.native_dialogs = on;
     }
 
-    pub fn error(&mut self, text: impl Into<String>) {
-        self.status = Some(Status {
-            text: text.into(),
-            error: true,
-        });
+    /// Rerun while a tuning slider moves (default on).
+    pub fn set_live_tuning(&mut self, on: bool) {
+        self.live_tuning = on;
+    }
+
+    /// The diagnosis the Diagnose page runs (default: the engine's).
+    pub fn set_diagnoser(&mut self, diagnoser: Arc<dyn Diagnoser>) {
+        self.diagnoser = diagnoser;
+    }
+
+    /// Queues a command; it is applied during the next frame.
+    pub fn send(&mut self, cmd: Command) {
+        self.queued.push(cmd);
     }
 
     /// Adds a document as a new tab and shows it.
@@ -199,19 +257,17 @@ impl App {
         self.tabs.push(Tab::new(doc, self.next_id));
         self.next_id += 1;
         self.active = self.tabs.len() - 1;
-        self.selected.clear();
     }
 
-    /// Opens a model file (errors go to the status bar).
-    pub fn open_path(&mut self, path: &Path) {
-        match Document::open(path) {
-            Ok(doc) => {
-                self.recent.push(&self.config, path);
-                self.info(format!("opened {}", path.display()));
-                self.add_document(doc);
-            }
-            Err(e) => self.error(e),
-        }
+    // What the editor shows (read by the panels and by tests).
+
+    pub fn tabs(&self) -> &[Tab] {
+        &self.tabs
+    }
+
+    /// The index of the tab shown.
+    pub fn active(&self) -> usize {
+        self.active
     }
 
     pub fn tab(&self) -> Option<&Tab> {
@@ -222,398 +278,191 @@ impl App {
         self.tab().map(|t| &t.doc)
     }
 
-    pub fn doc_mut(&mut self) -> Option<&mut Document> {
-        self.tabs.get_mut(self.active).map(|t| &mut t.doc)
+    pub fn status(&self) -> Option<&Status> {
+        self.status.as_ref()
     }
 
-    /// Saves the active document to its file (or asks for one).
-    pub fn save(&mut self) {
-        let Some(tab) = self.tabs.get_mut(self.active) else {
-            return;
-        };
-        if tab.doc.path.is_none() {
-            self.ask_save_as();
-            return;
-        }
-        match tab.doc.save() {
-            Ok(()) => {
-                let _ = std::fs::remove_file(files::recovery_path(&self.config, tab.id));
-                let p = tab.doc.path.clone().unwrap_or_default();
-                // Other models may use this file as a subsystem: check them all again.
-                for t in &mut self.tabs {
-                    t.checked = None;
-                }
-                self.canvas.invalidate();
-                self.recent.push(&self.config, &p);
-                self.info(format!("saved {}", p.display()));
-            }
-            Err(e) => self.error(e),
-        }
+    /// The finished runs, oldest first.
+    pub fn runs(&self) -> &[Run] {
+        &self.scopes.runs
     }
 
-    /// Asks for a model file to open (system dialog, or the in-app one).
-    pub fn ask_open(&mut self) {
-        self.asked = Some(Purpose::Open);
+    pub fn runner(&self) -> Option<&Runner> {
+        self.runner.as_ref()
     }
 
-    /// Asks for a file to save the active document as.
-    pub fn ask_save_as(&mut self) {
-        if self.doc().is_some() {
-            self.asked = Some(Purpose::SaveAs);
-        }
+    pub fn is_running(&self) -> bool {
+        self.runner.is_some()
     }
 
-    /// Shows the file dialog asked for, and acts on the one that answered.
-    fn file_dialogs(&mut self, ctx: &egui::Context) {
-        if let Some(purpose) = self.asked.take() {
-            let current = self.doc().and_then(|d| d.path.clone());
-            if !self.native_dialogs {
-                let text = match purpose {
-                    Purpose::Open => String::new(),
-                    Purpose::SaveAs => current.map(|p| p.display().to_string()).unwrap_or_default(),
-                };
-                match purpose {
-                    Purpose::Open => self.open_dialog = Some(text),
-                    Purpose::SaveAs => self.save_dialog = Some(text),
-                }
-            } else if !self.picker.is_pending() {
-                let name = self
-                    .doc()
-                    .map(|d| d.title().trim_end_matches(" *").to_string());
-                let dir = current
-                    .as_deref()
-                    .and_then(Path::parent)
-                    .map(Path::to_path_buf)
-                    .or_else(files::models_dir);
-                self.picker
-                    .start(purpose, dir.as_deref(), name.as_deref(), ctx);
-            }
-        }
-        match self.picker.poll() {
-            Some((Purpose::Open, Some(p))) => self.open_path(&p),
-            Some((Purpose::SaveAs, Some(p))) => self.save_as(&p),
-            Some((_, None)) => self.info("no file chosen (File › Type a path… opens by path)"),
-            None => {}
+    pub fn is_diagnosing(&self) -> bool {
+        self.diagnose.pending.is_some()
+    }
+
+    /// The experiment runs are driven by.
+    pub fn measurement(&self) -> Option<&Measurement> {
+        self.measurements.get(self.shown_data)
+    }
+
+    /// Every loaded experiment.
+    pub fn measurements(&self) -> &[Measurement] {
+        &self.measurements
+    }
+
+    /// Why the measurement page could not read or load its file.
+    pub fn measurement_error(&self) -> Option<&str> {
+        self.measure_dialog.error.as_deref()
+    }
+
+    pub fn selected(&self) -> &[String] {
+        &self.selected
+    }
+
+    pub fn inspected(&self) -> Option<&str> {
+        self.inspected.as_deref()
+    }
+
+    pub fn page(&self) -> Page {
+        self.page
+    }
+
+    pub fn recent(&self) -> &Recent {
+        &self.recent
+    }
+
+    pub fn native_dialogs(&self) -> bool {
+        self.native_dialogs
+    }
+
+    pub fn has_clip(&self) -> bool {
+        !self.clip.is_empty()
+    }
+
+    /// Blocks an applied effect changed, on the shown diagram.
+    pub fn changed_blocks(&self) -> &[String] {
+        match (&self.changed, self.tab()) {
+            (Some(c), Some(t)) if c.tab == t.id && t.view.is_empty() => &c.blocks,
+            _ => &[],
         }
     }
 
-    /// Saves the active document as `path`.
-    pub fn save_as(&mut self, path: &Path) {
-        if let Some(doc) = self.doc_mut() {
-            doc.path = Some(path.to_path_buf());
-            self.save();
-        }
+    /// The window asked to close and nothing unsaved is left in the way.
+    pub fn may_close(&self) -> bool {
+        self.may_close
     }
 
-    /// Starts a run of the active document (cancelling one in progress).
-    pub fn start_run(&mut self, ctx: &egui::Context) {
-        let Some(tab) = self.tabs.get(self.active) else {
-            return;
-        };
-        if let Some(r) = self.runner.take() {
-            r.cancel();
-        }
-        self.runs += 1;
-        let req = RunRequest {
-            label: format!("run {}", self.runs),
-            diagram: tab.doc.diagram.clone(),
-            path: tab.doc.path.clone(),
-            saved: !tab.doc.dirty,
-            table: self
-                .measurement
-                .as_ref()
-                .map(|m| Arc::new(m.experiment.table.clone())),
-            probes: self.scopes.probes.clone(),
-        };
-        let ctx = ctx.clone();
-        self.runner = Some(Runner::start(req, self.registry.clone(), move || {
-            ctx.request_repaint()
-        }));
+    /// A prompt is waiting for an answer about unsaved changes.
+    pub fn is_asking_to_save(&self) -> bool {
+        self.prompts.unsaved.is_some()
     }
 
-    /// Takes a finished run into the scopes.
-    fn poll_runner(&mut self) {
-        let Some(r) = &mut self.runner else { return };
-        let Poll::Finished(result) = r.poll() else {
-            return;
-        };
-        let (label, on_data) = (r.label.clone(), r.on_data);
-        self.runner = None;
-        match result {
-            Ok(trace) => {
-                let fit = match (&self.measurement, on_data) {
-                    (Some(m), true) => Some(crate::measure::fit(m, &trace)),
-                    _ => None,
-                };
-                self.info(format!("{label}: {} samples", trace.len()));
-                self.scopes.push(Run {
-                    label,
-                    trace,
-                    visible: true,
-                    fit,
-                });
-            }
-            Err(e) => self.error(format!("{label}: {e}")),
-        }
-    }
-
-    /// The active document as seen at its tab's view, for editing.
-    fn focus_mut(&mut self) -> Option<Focus<'_>> {
-        self.tabs.get_mut(self.active).map(Tab::focus)
-    }
-
-    fn apply_action(&mut self, action: Action) {
-        let Some(mut doc) = self.focus_mut() else {
-            return;
-        };
-        match action {
-            Action::Connect { from, to } => doc.edit(|d| edit::connect(d, &from, &to)),
-            Action::Disconnect { from, to } => doc.edit(|d| edit::disconnect(d, &from, &to)),
-            Action::Add { kind, pos } => {
-                let name = doc.edit(|d| edit::add_block(d, &kind, pos));
-                self.info(format!("added {name}"));
-                self.inspected = Some(name);
-            }
-            Action::Delete(names) => doc.edit(|d| edit::delete_blocks(d, &names)),
-            Action::Copy(names) => self.copy(&names),
-            Action::Open(name) => self.open_subsystem(&name),
-            Action::Rename(name) => self.start_rename(name),
-            Action::Refused(why) => self.error(why),
-        }
-    }
-
-    /// Shows `name` in the inspector with the cursor in its name field.
-    pub fn start_rename(&mut self, name: String) {
-        self.page = Page::Inspector;
-        self.inspected = Some(name);
-        self.inspector.focus_rename = true;
-    }
-
-    /// Renames a block of the shown diagram as one undo step; a refused name is an
-    /// error in the status bar. Selection, probes and subsystem tabs follow the name.
-    pub fn rename_block(&mut self, old: &str, new: &str) {
-        let Some(tab) = self.tabs.get_mut(self.active) else {
-            return;
-        };
-        if let Some(e) = edit::rename_error(tab.shown(), old, new) {
-            self.error(format!("cannot rename {old}: {e}"));
-            return;
-        }
-        if old == new {
-            return;
-        }
-        let _ = tab.focus().edit(|d| edit::rename_block(d, old, new));
-        let prefix: String = tab.view.iter().map(|v| format!("{v}/")).collect();
-        let (id, old_probe) = (tab.id, format!("{prefix}{old}."));
-        for p in &mut self.scopes.probes {
-            if let Some(port) = p.strip_prefix(old_probe.as_str()) {
-                *p = format!("{prefix}{new}.{port}");
-            }
-        }
-        for t in &mut self.tabs {
-            if let Some((pid, block)) = &mut t.parent {
-                if *pid == id && block == old {
-                    *block = new.to_string();
-                }
-            }
-        }
-        for n in self.selected.iter_mut().chain(self.inspected.as_mut()) {
-            if n == old {
-                *n = new.to_string();
-            }
-        }
-        self.info(format!("renamed {old} to {new}"));
-    }
-
-    /// Adds a block of `kind` next to the others.
-    pub fn add_block(&mut self, kind: &str) {
-        let Some(tab) = self.tab() else {
-            self.error("open or create a model first");
-            return;
-        };
-        let n = tab.shown().blocks.len() as f32;
-        let pos = (40.0 + 30.0 * (n % 8.0), 340.0 + 20.0 * (n % 5.0));
-        self.apply_action(Action::Add {
-            kind: kind.to_string(),
-            pos,
+    fn info(&mut self, text: impl Into<String>) {
+        self.status = Some(Status {
+            text: text.into(),
+            error: false,
         });
     }
 
-    fn copy(&mut self, names: &[String]) {
-        if let Some(tab) = self.tab() {
-            self.clip = edit::copy_blocks(tab.shown(), names);
-            self.pastes = 0;
-            let n = self.clip.blocks.len();
-            self.info(format!("copied {n} block(s)"));
-        }
-    }
-
-    fn paste(&mut self) {
-        if self.clip.is_empty() {
-            return;
-        }
-        self.pastes += 1;
-        let off = 30.0 * self.pastes as f32;
-        let clip = self.clip.clone();
-        if let Some(mut doc) = self.focus_mut() {
-            let names = doc.edit(|d| edit::paste(d, &clip, (off, off)));
-            self.info(format!("pasted {}", names.join(", ")));
-        }
-    }
-
-    fn delete_selected(&mut self) {
-        let names = std::mem::take(&mut self.selected);
-        if !names.is_empty() {
-            self.apply_action(Action::Delete(names));
-        }
-    }
-
-    pub fn undo(&mut self) {
-        if let Some(d) = self.doc_mut() {
-            d.undo();
-        }
-    }
-
-    pub fn redo(&mut self) {
-        if let Some(d) = self.doc_mut() {
-            d.redo();
-        }
-    }
-
-    fn shortcuts(&mut self, ctx: &egui::Context) {
-        if ctx.egui_wants_keyboard_input() {
-            return;
-        }
-        let cmd = Modifiers::COMMAND;
-        let shift_cmd = Modifiers::COMMAND | Modifiers::SHIFT;
-        let (copy_event, paste_event) = ctx.input(|i| {
-            (
-                i.events.iter().any(|e| matches!(e, egui::Event::Copy)),
-                i.events.iter().any(|e| matches!(e, egui::Event::Paste(_))),
-            )
+    fn error(&mut self, text: impl Into<String>) {
+        self.status = Some(Status {
+            text: text.into(),
+            error: true,
         });
-        let k = |m: Modifiers, key: Key| ctx.input_mut(|i| i.consume_key(m, key));
-        let redo = k(shift_cmd, Key::Z) | k(cmd, Key::Y);
-        let undo = k(cmd, Key::Z);
-        let copy = k(cmd, Key::C) | copy_event;
-        let cut = k(cmd, Key::X);
-        let paste = k(cmd, Key::V) | paste_event;
-        let save_as = k(shift_cmd, Key::S);
-        let save = k(cmd, Key::S);
-        let open = k(cmd, Key::O);
-        let delete = k(Modifiers::NONE, Key::Delete) | k(Modifiers::NONE, Key::Backspace);
-        let run = k(Modifiers::NONE, Key::F5);
-        let rename = k(Modifiers::NONE, Key::F2);
-        if redo {
-            self.redo();
-        } else if undo {
-            self.undo();
-        }
-        if copy || cut {
-            let sel = self.selected.clone();
-            self.copy(&sel);
-        }
-        if cut || delete {
-            self.delete_selected();
-        }
-        if paste {
-            self.paste();
-        }
-        if save_as {
-            self.ask_save_as();
-        } else if save {
-            self.save();
-        }
-        if open {
-            self.ask_open();
-        }
-        if run {
-            self.start_run(ctx);
-        }
-        if rename {
-            let one = match self.selected.as_slice() {
-                [one] => Some(one.clone()),
-                _ => self.inspected.clone(),
-            };
-            if let Some(name) = one {
-                self.start_rename(name);
-            }
-        }
     }
 
-    /// Writes recovery files of changed documents, once per autosave interval.
-    fn autosave_tick(&mut self) {
-        if !self.autosave.due(Instant::now()) {
-            return;
-        }
-        for tab in &mut self.tabs {
-            if tab.doc.dirty && tab.autosaved != tab.doc.revision {
-                let file = files::recovery_path(&self.config, tab.id);
-                if files::write_recovery(&file, &tab.doc).is_ok() {
-                    tab.autosaved = tab.doc.revision;
-                }
-            }
-        }
-    }
-
-    /// Called when the window closes: recovery files stay only for unsaved work.
-    pub fn on_exit(&mut self) {
-        self.autosave = Autosave::new(Duration::ZERO);
-        self.autosave_tick();
-        for tab in self.tabs.iter().filter(|t| !t.doc.dirty) {
-            let _ = std::fs::remove_file(files::recovery_path(&self.config, tab.id));
-        }
-    }
-
-    /// Draws one frame.
+    /// Draws one frame and applies what was asked in it.
     pub fn ui(&mut self, ui: &mut Ui) {
         let ctx = ui.ctx().clone();
-        self.poll_runner();
-        self.diagnose.poll();
+        self.poll_workers();
         if let Some(tab) = self.tabs.get_mut(self.active) {
             tab.refresh(&self.registry);
         }
-        self.shortcuts(&ctx);
-        crate::dialogs::menu_bar(self, ui);
-        crate::dialogs::status_bar(self, ui);
+        let mut cmds = std::mem::take(&mut self.queued);
+        shortcuts(&ctx, &mut cmds);
+        if ctx.input(|i| i.viewport().close_requested()) && !self.may_close {
+            ctx.send_viewport_cmd(egui::ViewportCommand::CancelClose);
+            cmds.push(Command::Quit);
+        }
+        menus::menu_bar(ui, self, &mut cmds);
+        status_bar::show(ui, self, &mut cmds);
         egui::Panel::bottom("scopes")
             .resizable(true)
             .default_size(320.0)
-            .show(ui, |ui| self.scopes.ui(ui, self.measurement.as_ref()));
+            .show(ui, |ui| {
+                let inports = self
+                    .tab()
+                    .is_some_and(|t| !t.doc.diagram.inports.is_empty());
+                let data = self.measurements.get(self.shown_data);
+                self.scopes.ui(ui, data, inports)
+            });
         egui::Panel::left("palette")
             .resizable(true)
             .default_size(170.0)
             .show(ui, |ui| {
                 if let Some(kind) = self.palette.ui(ui, &self.registry) {
-                    self.add_block(kind);
+                    cmds.push(Command::AddBlock(kind.to_string()));
                 }
             });
         egui::Panel::right("side")
             .resizable(true)
             .default_size(400.0)
-            .show(ui, |ui| self.side_panel(ui));
-        egui::CentralPanel::default().show(ui, |ui| self.central(ui));
-        crate::dialogs::windows(self, &ctx);
-        self.file_dialogs(&ctx);
+            .show(ui, |ui| self.side_panel(ui, &mut cmds));
+        egui::CentralPanel::default().show(ui, |ui| self.central(ui, &mut cmds));
+        self.prompts.show(&ctx, &mut cmds);
+        if !cmds.is_empty() {
+            ctx.request_repaint();
+        }
+        for cmd in cmds {
+            self.run_cmd(cmd, &ctx);
+        }
+        self.after_commands(&ctx);
+    }
+
+    /// What every frame does once the commands are applied: the selection follows the
+    /// view, file dialogs answer, closing goes on, tuning reruns, autosave writes.
+    fn after_commands(&mut self, ctx: &egui::Context) {
+        let shown = self.tab().map(Tab::shown_key);
+        if shown != self.selection_of {
+            // The selection belongs to its view (another tab, a subsystem, back): the
+            // old one's is dropped, and the canvas reports the new one's (what the user
+            // chose there, or nothing) from the next frame on.
+            self.selection_of = shown;
+            self.selected.clear();
+            self.inspected = None;
+        }
+        self.file_dialogs(ctx);
+        self.continue_closing(ctx);
+        if self.runner.is_none() {
+            if let Some(next) = self.run_queue.pop_front() {
+                self.shown_data = next;
+                self.start_run(ctx);
+            }
+        }
         if self.live_tuning && self.debounce.ready(Instant::now()) {
-            self.start_run(&ctx);
+            self.start_run(ctx);
         } else if self.debounce.is_pending() {
             ctx.request_repaint_after(self.debounce.delay);
         }
-        self.autosave_tick();
+        self.autosave_tick(ctx);
     }
 
-    fn central(&mut self, ui: &mut Ui) {
+    /// Takes what the run and the diagnosis threads sent.
+    fn poll_workers(&mut self) {
+        self.poll_runner();
+        self.diagnose.poll();
+    }
+
+    fn central(&mut self, ui: &mut Ui, cmds: &mut Vec<Command>) {
         if self.tabs.get(self.active).is_none() {
-            crate::dialogs::welcome(self, ui);
+            welcome::show(ui, self, cmds);
             return;
         }
-        crate::navigate::breadcrumb(self, ui);
+        navigate::breadcrumb(ui, self, cmds);
         let Some(tab) = self.tabs.get_mut(self.active) else {
             return;
         };
         tab.refresh(&self.registry);
-        let mut key = canvas::Key {
+        let key = canvas::Key {
             tab: tab.id,
             view: tab.view.clone(),
             revision: tab.doc.revision,
@@ -625,21 +474,24 @@ impl App {
             self.settle -= 1;
             ui.ctx().request_repaint();
         }
-        let highlight = tab
+        let errors: Vec<String> = tab
             .check
             .as_ref()
             .err()
-            .and_then(|e| ports::offending_block(e, tab.shown(), &tab.view));
-        let out = self.canvas.ui(ui, &self.registry, highlight.as_deref());
+            .and_then(|e| ports::offending_block(e, tab.shown(), &tab.view))
+            .into_iter()
+            .collect();
+        let changed = match &self.changed {
+            Some(c) if c.tab == tab.id && tab.view.is_empty() => c.blocks.clone(),
+            _ => Vec::new(),
+        };
+        let marks = canvas::Marks {
+            error: &errors,
+            changed: &changed,
+        };
+        let out = self.canvas.ui(ui, &self.registry, &marks);
         if !out.moved.is_empty() {
-            tab.focus().edit_layout(|d| {
-                for (k, p) in &out.moved {
-                    edit::move_block(d, k, *p);
-                }
-            });
-            // The graph already shows the new positions: no rebuild needed.
-            key.revision = tab.doc.revision;
-            self.canvas.mark_synced(key);
+            cmds.push(Command::MoveBlocks(out.moved));
         }
         if ui.input(|i| i.pointer.any_released()) {
             tab.doc.end_merge();
@@ -648,12 +500,10 @@ impl App {
             self.inspected = Some(out.selected[0].clone());
         }
         self.selected = out.selected;
-        for a in out.actions {
-            self.apply_action(a);
-        }
+        cmds.extend(out.actions.into_iter().map(Command::Canvas));
     }
 
-    fn side_panel(&mut self, ui: &mut Ui) {
+    fn side_panel(&mut self, ui: &mut Ui, cmds: &mut Vec<Command>) {
         ui.horizontal(|ui| {
             for (p, label) in [
                 (Page::Inspector, "Inspector"),
@@ -661,38 +511,38 @@ impl App {
                 (Page::Measurement, "Measurement"),
                 (Page::Diagnose, "Diagnose"),
             ] {
-                ui.selectable_value(&mut self.page, p, label);
+                if ui.selectable_label(self.page == p, label).clicked() {
+                    cmds.push(Command::ShowPage(p));
+                }
             }
         });
         ui.separator();
         match self.page {
-            Page::Measurement => crate::dialogs::measurement_page(self, ui),
+            Page::Measurement => {
+                let names = self.doc().map(|d| port_names(&d.diagram));
+                let loaded = measurement_page::Loaded {
+                    all: &self.measurements,
+                    shown: self.shown_data,
+                    running: self.runner.is_some() || !self.run_queue.is_empty(),
+                };
+                let names = names.unwrap_or_default();
+                measurement_page::show(ui, &mut self.measure_dialog, &loaded, &names, cmds);
+            }
             Page::Diagnose => {
-                let has_data = self.measurement.is_some();
+                let has_data = !self.measurements.is_empty();
                 match self.diagnose.ui(ui, has_data) {
-                    Some(diagnose::Request::Run) => {
-                        let exps: Vec<_> = self
-                            .measurement
-                            .iter()
-                            .map(|m| m.experiment.clone())
-                            .collect();
-                        if let Some(doc) = self.doc() {
-                            let (model, ctx) = (doc.diagram.clone(), ui.ctx().clone());
-                            let d = self.diagnoser.clone();
-                            self.diagnose
-                                .start(d, model, exps, move || ctx.request_repaint());
-                        }
-                    }
-                    Some(diagnose::Request::Apply(d)) => self.apply_effect(*d),
+                    Some(diagnose::Request::Run) => cmds.push(Command::RunDiagnosis),
+                    Some(diagnose::Request::Apply(d)) => cmds.push(Command::ApplyEffect(d)),
                     None => {}
                 }
             }
             Page::Tuning => {
                 let Some(tab) = self.tabs.get_mut(self.active) else {
+                    ui.label("No model open.");
                     return;
                 };
                 if tuning::ui(ui, &mut tab.doc, &mut self.live_tuning) {
-                    self.debounce.mark(Instant::now());
+                    cmds.push(Command::Retune);
                 }
             }
             Page::Inspector => {
@@ -710,38 +560,99 @@ impl App {
                     err.as_deref(),
                 );
                 match request {
-                    Some(inspector::Request::Rename { from, to }) => self.rename_block(&from, &to),
-                    Some(inspector::Request::Open(name)) => self.open_subsystem(&name),
+                    Some(inspector::Request::Rename { from, to }) => {
+                        cmds.push(Command::Rename { from, to })
+                    }
+                    Some(inspector::Request::Open(name)) => cmds.push(Command::OpenSubsystem(name)),
                     None => {}
                 }
             }
         }
     }
 
-    /// Shows a diagram proposed by diagnose in place of the open one (undoable).
-    pub fn apply_effect(&mut self, d: servoscope_engine::Diagram) {
-        match self.doc_mut() {
-            Some(doc) => doc.replace(d),
-            None => self.add_document(Document::new(d, None)),
+    /// Called when the window closes: recovery files stay only for unsaved work.
+    pub fn on_exit(&mut self) {
+        self.write_recoveries();
+        for tab in self.tabs.iter().filter(|t| !t.doc.dirty) {
+            let _ = std::fs::remove_file(files::recovery_path(&self.config, tab.id));
         }
-        self.info("effect applied (undo to go back)");
     }
 
-    /// Loads the measurement the dialog describes.
-    pub fn load_measurement(&mut self) {
-        let path = PathBuf::from(self.measure_dialog.path.trim());
-        match crate::measure::load(&path, &self.measure_dialog.rows) {
-            Ok(m) => {
-                self.info(format!(
-                    "measurement {}: {} rows",
-                    path.display(),
-                    m.experiment.table.len()
-                ));
-                self.measurement = Some(m);
-                self.measure_dialog.open = false;
-                self.measure_dialog.error = None;
+    /// Writes the recovery files of documents changed since their last one.
+    fn write_recoveries(&mut self) {
+        for tab in &mut self.tabs {
+            if tab.doc.dirty && tab.autosaved != tab.doc.revision {
+                let file = files::recovery_path(&self.config, tab.id);
+                if files::write_recovery(&file, &tab.doc).is_ok() {
+                    tab.autosaved = tab.doc.revision;
+                }
             }
-            Err(e) => self.measure_dialog.error = Some(e),
         }
+    }
+
+    /// Autosave: a changed document's recovery file is rewritten at most once per
+    /// autosave interval (2 s), so a crash loses at most that much work.
+    fn autosave_tick(&mut self, ctx: &egui::Context) {
+        let stale = self
+            .tabs
+            .iter()
+            .any(|t| t.doc.dirty && t.autosaved != t.doc.revision);
+        if !stale {
+            return;
+        }
+        if self.autosave.due(Instant::now()) {
+            self.write_recoveries();
+        } else {
+            ctx.request_repaint_after(self.autosave.interval);
+        }
+    }
+}
+
+/// The diagram's inports and outports, as the measurement page offers them.
+fn port_names(d: &Diagram) -> Vec<(String, &'static str)> {
+    let ins = d.inports.iter().map(|i| (i.name.clone(), "inport"));
+    ins.chain(d.outports.iter().map(|o| (o.name.clone(), "outport")))
+        .collect()
+}
+
+/// Keyboard shortcuts (when no text field has the keyboard).
+fn shortcuts(ctx: &egui::Context, cmds: &mut Vec<Command>) {
+    if ctx.egui_wants_keyboard_input() {
+        return;
+    }
+    let cmd = Modifiers::COMMAND;
+    let shift_cmd = Modifiers::COMMAND | Modifiers::SHIFT;
+    // A real window turns Ctrl+C/X/V into these events (Paste only when the system
+    // clipboard holds text); the test harness sends the keys.
+    let (copy_event, cut_event, paste_event) = ctx.input(|i| {
+        let paste = i.events.iter().find_map(|e| match e {
+            egui::Event::Paste(text) => Some(text.clone()),
+            _ => None,
+        });
+        let has = |want: &egui::Event| i.events.iter().any(|e| e == want);
+        (has(&egui::Event::Copy), has(&egui::Event::Cut), paste)
+    });
+    let k = |m: Modifiers, key: Key| ctx.input_mut(|i| i.consume_key(m, key));
+    let table = [
+        (k(shift_cmd, Key::Z) | k(cmd, Key::Y), Command::Redo),
+        (k(cmd, Key::Z), Command::Undo),
+        (k(cmd, Key::C) | copy_event, Command::Copy),
+        (k(cmd, Key::X) | cut_event, Command::Cut),
+        (k(shift_cmd, Key::S), Command::AskSaveAs),
+        (k(cmd, Key::S), Command::Save),
+        (k(cmd, Key::O), Command::AskOpen),
+        (k(cmd, Key::N), Command::NewModel),
+        (
+            k(Modifiers::NONE, Key::Delete) | k(Modifiers::NONE, Key::Backspace),
+            Command::DeleteSelected,
+        ),
+        (k(Modifiers::NONE, Key::F5), Command::Run),
+    ];
+    cmds.extend(table.into_iter().filter(|(hit, _)| *hit).map(|(_, c)| c));
+    if k(cmd, Key::V) || paste_event.is_some() {
+        cmds.push(Command::Paste(paste_event));
+    }
+    if k(Modifiers::NONE, Key::F2) {
+        cmds.push(Command::RenameSelected);
     }
 }

@@ -1,19 +1,21 @@
 //! The diagram as an egui-snarl graph: blocks (and root ports) are nodes with typed
-//! pins, wires are snarl wires. The graph is rebuilt from the diagram when it changes;
-//! what the user does on it comes back as [`Action`]s for the document to apply.
-//! Each shown diagram (a tab's model or one of its inline subsystems) has its own
-//! pan, zoom and selection.
+//! pins, wires are snarl wires. The graph follows the diagram when it changes; what the
+//! user does on it comes back as [`Action`]s for the document to apply.
+//! Each shown diagram (a tab's model or one of its inline subsystems) has its own graph
+//! with its own pan, zoom and selection. A block keeps its node id for as long as it
+//! exists, so the selection (kept by egui-snarl as node ids) always means the blocks
+//! the user chose.
 
 use crate::edit::Target;
-use crate::palette::{grouped, PaletteDrag};
+use crate::palette::{grouped, ports, PaletteDrag};
 use crate::ports::{Interfaces, PortView};
 use egui::emath::TSTransform;
-use egui::{Color32, Id, PointerButton, Pos2, Rect, Stroke, Ui};
+use egui::{Color32, Id, Modifiers, PointerButton, Pos2, Rect, Sense, Stroke, Ui};
 use egui_snarl::ui::{PinInfo, SnarlStyle, SnarlViewer, SnarlWidget};
 use egui_snarl::{InPin, InPinId, NodeId, OutPin, OutPinId, Snarl};
 use servoscope_engine::diagram::Diagram;
 use servoscope_engine::{Quantity, Registry};
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
 /// The snarl widget id (selection lives in egui memory under it).
 pub const CANVAS_ID: &str = "servoscope-canvas";
@@ -81,6 +83,8 @@ pub enum Action {
         kind: String,
         pos: (f32, f32),
     },
+    /// Record an output (`block.port`) as an outport.
+    Probe(String),
     Delete(Vec<String>),
     Copy(Vec<String>),
     /// Open a subsystem block (double-click, "Open").
@@ -168,25 +172,43 @@ pub fn check_connection(
     }
 }
 
-/// The canvas: the snarl graph built from the diagram.
-pub struct Canvas {
+/// What the canvas marks on its blocks.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Marks<'a> {
+    /// Blocks a compile error names (outlined red).
+    pub error: &'a [String],
+    /// Blocks an applied effect changed (outlined green).
+    pub changed: &'a [String],
+}
+
+/// One diagram's graph.
+struct Graph {
     snarl: Snarl<NodeView>,
     ids: HashMap<NodeRef, NodeId>,
-    built: Option<Key>,
+    /// The document revision the graph shows.
+    revision: Option<u64>,
     positions: HashMap<NodeId, Pos2>,
     to_global: TSTransform,
 }
 
-impl Default for Canvas {
+impl Default for Graph {
     fn default() -> Self {
-        Canvas {
+        Graph {
             snarl: Snarl::new(),
             ids: HashMap::new(),
-            built: None,
+            revision: None,
             positions: HashMap::new(),
             to_global: TSTransform::IDENTITY,
         }
     }
+}
+
+/// The canvas: a graph per shown diagram, built from it.
+#[derive(Default)]
+pub struct Canvas {
+    graphs: HashMap<(u64, Vec<String>), Graph>,
+    /// What [`Canvas::ui`] shows.
+    shown: Option<Key>,
 }
 
 /// What one frame of the canvas produced.
@@ -199,92 +221,130 @@ pub struct Output {
     pub selected: Vec<String>,
 }
 
-impl Canvas {
-    /// Rebuilds the graph if what it shows (`key`) changed; true if it did.
-    pub fn sync(&mut self, key: &Key, d: &Diagram, ifs: &Interfaces) -> bool {
-        if self.built.as_ref() == Some(key) {
-            return false;
-        }
-        self.built = Some(key.clone());
-        self.snarl = Snarl::new();
-        self.ids.clear();
-        self.positions.clear();
-        let (min_x, max_x) = d
+/// The nodes of diagram `d` and where they go (the layout, else a default place).
+fn node_views(d: &Diagram, ifs: &Interfaces) -> Vec<(NodeView, Pos2)> {
+    let (min_x, max_x) = d
+        .layout
+        .iter()
+        .filter(|(k, _)| d.blocks.contains_key(*k))
+        .fold((0.0f32, 0.0f32), |(lo, hi), (_, p)| {
+            (lo.min(p.0), hi.max(p.0))
+        });
+    let mut out = Vec::new();
+    let mut add = |view: NodeView, default: (f32, f32)| {
+        let (x, y) = d
             .layout
-            .iter()
-            .filter(|(k, _)| d.blocks.contains_key(*k))
-            .fold((0.0f32, 0.0f32), |(lo, hi), (_, p)| {
-                (lo.min(p.0), hi.max(p.0))
-            });
-        let add = |canvas: &mut Canvas, view: NodeView, default: (f32, f32)| {
-            let (x, y) = d
-                .layout
-                .get(&view.node.layout_key())
-                .copied()
-                .unwrap_or(default);
-            let node = view.node.clone();
-            let id = canvas.snarl.insert_node(Pos2::new(x, y), view);
-            canvas.positions.insert(id, Pos2::new(x, y));
-            canvas.ids.insert(node, id);
+            .get(&view.node.layout_key())
+            .copied()
+            .unwrap_or(default);
+        out.push((view, Pos2::new(x, y)));
+    };
+    for (k, ip) in d.inports.iter().enumerate() {
+        let view = NodeView {
+            node: NodeRef::Inport(ip.name.clone()),
+            kind: "inport".into(),
+            inputs: Vec::new(),
+            outputs: vec![PortView {
+                name: ip.name.clone(),
+                quantity: Some(ip.quantity),
+            }],
+            opens: false,
         };
-        for (k, ip) in d.inports.iter().enumerate() {
-            let view = NodeView {
-                node: NodeRef::Inport(ip.name.clone()),
-                kind: "inport".into(),
-                inputs: Vec::new(),
-                outputs: vec![PortView {
-                    name: ip.name.clone(),
-                    quantity: Some(ip.quantity),
-                }],
-                opens: false,
-            };
-            add(self, view, (min_x - 150.0, 40.0 + 80.0 * k as f32));
+        add(view, (min_x - 150.0, 40.0 + 80.0 * k as f32));
+    }
+    for (i, (name, b)) in d.blocks.iter().enumerate() {
+        let ports = ifs.blocks.get(name).cloned().unwrap_or_default();
+        let kind = match (b.kind.as_str(), &b.inline, &b.file) {
+            ("subsystem", Some(_), _) => "subsystem (inline)".to_string(),
+            ("subsystem", None, Some(f)) => format!("subsystem ({f})"),
+            _ => b.kind.clone(),
+        };
+        let view = NodeView {
+            node: NodeRef::Block(name.clone()),
+            kind,
+            inputs: ports.inputs,
+            outputs: ports.outputs,
+            opens: b.kind == "subsystem" && (b.inline.is_some() || b.file.is_some()),
+        };
+        add(view, (160.0 * (i % 6) as f32, 140.0 * (i / 6) as f32));
+    }
+    for (k, op) in d.outports.iter().enumerate() {
+        let quantity = ifs.source_quantity(d, &op.from);
+        let view = NodeView {
+            node: NodeRef::Outport(op.name.clone()),
+            kind: "outport".into(),
+            inputs: vec![PortView {
+                name: op.name.clone(),
+                quantity,
+            }],
+            outputs: Vec::new(),
+            opens: false,
+        };
+        add(view, (max_x + 180.0, 40.0 + 70.0 * k as f32));
+    }
+    out
+}
+
+impl Graph {
+    /// Makes the graph show `d`: nodes of blocks that are gone are removed, new ones
+    /// added, the others keep their id and get the new ports and position; then the
+    /// wires are drawn again.
+    fn follow(&mut self, d: &Diagram, ifs: &Interfaces) {
+        let views = node_views(d, ifs);
+        let wanted: HashSet<&NodeRef> = views.iter().map(|(v, _)| &v.node).collect();
+        let gone: Vec<NodeRef> = self
+            .ids
+            .keys()
+            .filter(|r| !wanted.contains(r))
+            .cloned()
+            .collect();
+        for r in gone {
+            if let Some(id) = self.ids.remove(&r) {
+                self.snarl.remove_node(id);
+            }
         }
-        for (i, (name, b)) in d.blocks.iter().enumerate() {
-            let ports = ifs.blocks.get(name).cloned().unwrap_or_default();
-            let kind = match (b.kind.as_str(), &b.inline, &b.file) {
-                ("subsystem", Some(_), _) => "subsystem (inline)".to_string(),
-                ("subsystem", None, Some(f)) => format!("subsystem ({f})"),
-                _ => b.kind.clone(),
-            };
-            let view = NodeView {
-                node: NodeRef::Block(name.clone()),
-                kind,
-                inputs: ports.inputs,
-                outputs: ports.outputs,
-                opens: b.kind == "subsystem" && (b.inline.is_some() || b.file.is_some()),
-            };
-            add(self, view, (160.0 * (i % 6) as f32, 140.0 * (i / 6) as f32));
+        let wires: Vec<_> = self.snarl.wires().collect();
+        for (o, i) in wires {
+            self.snarl.disconnect(o, i);
         }
-        for (k, op) in d.outports.iter().enumerate() {
-            let quantity = ifs.source_quantity(d, &op.from);
-            let view = NodeView {
-                node: NodeRef::Outport(op.name.clone()),
-                kind: "outport".into(),
-                inputs: vec![PortView {
-                    name: op.name.clone(),
-                    quantity,
-                }],
-                outputs: Vec::new(),
-                opens: false,
-            };
-            add(self, view, (max_x + 180.0, 40.0 + 70.0 * k as f32));
+        for (view, pos) in views {
+            match self.ids.get(&view.node) {
+                Some(&id) => {
+                    let node = self.snarl.get_node_info_mut(id).expect("ids name nodes");
+                    node.value = view;
+                    node.pos = pos;
+                }
+                None => {
+                    let r = view.node.clone();
+                    let id = self.snarl.insert_node(pos, view);
+                    self.ids.insert(r, id);
+                }
+            }
         }
-        let out_pin = |c: &Canvas, from: &str| -> Option<OutPinId> {
+        self.positions = self
+            .snarl
+            .nodes_pos_ids()
+            .map(|(id, p, _)| (id, p))
+            .collect();
+        self.connect_wires(d);
+    }
+
+    fn connect_wires(&mut self, d: &Diagram) {
+        let out_pin = |g: &Graph, from: &str| -> Option<OutPinId> {
             let (node, idx) = match Diagram::split_port(from) {
                 (b, Some(p)) => {
-                    let id = *c.ids.get(&NodeRef::Block(b.into()))?;
-                    let i = c.snarl[id].outputs.iter().position(|o| o.name == p)?;
+                    let id = *g.ids.get(&NodeRef::Block(b.into()))?;
+                    let i = g.snarl[id].outputs.iter().position(|o| o.name == p)?;
                     (id, i)
                 }
-                (n, None) => (*c.ids.get(&NodeRef::Inport(n.into()))?, 0),
+                (n, None) => (*g.ids.get(&NodeRef::Inport(n.into()))?, 0),
             };
             Some(OutPinId { node, output: idx })
         };
-        let in_pin = |c: &Canvas, to: &str| -> Option<InPinId> {
+        let in_pin = |g: &Graph, to: &str| -> Option<InPinId> {
             let (b, p) = Diagram::split_port(to);
-            let id = *c.ids.get(&NodeRef::Block(b.into()))?;
-            let i = c.snarl[id]
+            let id = *g.ids.get(&NodeRef::Block(b.into()))?;
+            let i = g.snarl[id]
                 .inputs
                 .iter()
                 .position(|o| Some(o.name.as_str()) == p)?;
@@ -303,36 +363,65 @@ impl Canvas {
                 self.snarl.connect(o, InPinId { node, input: 0 });
             }
         }
+    }
+}
+
+impl Canvas {
+    /// Shows `key` from now on, and brings its graph up to the diagram if the revision
+    /// moved; true if it did.
+    pub fn sync(&mut self, key: &Key, d: &Diagram, ifs: &Interfaces) -> bool {
+        self.shown = Some(key.clone());
+        let graph = self.graphs.entry((key.tab, key.view.clone())).or_default();
+        if graph.revision == Some(key.revision) {
+            return false;
+        }
+        graph.revision = Some(key.revision);
+        graph.follow(d, ifs);
         true
     }
 
-    /// Records that the graph already shows `key` (after a drag on it).
-    pub fn mark_synced(&mut self, key: Key) {
-        self.built = Some(key);
+    /// True if the graph of this view shows `revision`.
+    pub fn is_synced(&self, tab: u64, view: &[String], revision: u64) -> bool {
+        let g = self.graphs.get(&(tab, view.to_vec()));
+        g.is_some_and(|g| g.revision == Some(revision))
     }
 
-    /// Forces a rebuild on the next [`Canvas::sync`].
+    /// Records that the graph of this view already shows `revision` (after a drag on it).
+    pub fn mark_synced(&mut self, tab: u64, view: &[String], revision: u64) {
+        if let Some(g) = self.graphs.get_mut(&(tab, view.to_vec())) {
+            g.revision = Some(revision);
+        }
+    }
+
+    /// Forces every graph to follow its diagram again on the next [`Canvas::sync`].
     pub fn invalidate(&mut self) {
-        self.built = None;
+        for g in self.graphs.values_mut() {
+            g.revision = None;
+        }
     }
 
-    /// Shows the graph; `highlight` is the block a compile error names.
-    pub fn ui(&mut self, ui: &mut Ui, registry: &Registry, highlight: Option<&str>) -> Output {
+    /// Drops the graphs of a closed tab.
+    pub fn forget(&mut self, tab: u64) {
+        self.graphs.retain(|(t, _), _| *t != tab);
+    }
+
+    /// Shows the graph of the last [`Canvas::sync`].
+    pub fn ui(&mut self, ui: &mut Ui, registry: &Registry, marks: &Marks) -> Output {
+        let Some(key) = self.shown.clone() else {
+            return Output::default();
+        };
+        let graph = self.graphs.entry((key.tab, key.view.clone())).or_default();
         let double_click = ui.input(|i| i.pointer.button_double_clicked(PointerButton::Primary))
             && ui.rect_contains_pointer(ui.max_rect());
         let mut viewer = Viewer {
             registry,
-            highlight,
+            marks: *marks,
             actions: Vec::new(),
-            to_global: self.to_global,
+            to_global: graph.to_global,
             double_click,
             open: None,
         };
-        let id = self
-            .built
-            .as_ref()
-            .map(Key::widget_id)
-            .unwrap_or(Id::new(CANVAS_ID));
+        let id = key.widget_id();
         let style = SnarlStyle {
             collapsible: Some(false),
             pin_placement: Some(egui_snarl::ui::PinPlacement::Edge),
@@ -342,8 +431,12 @@ impl Canvas {
         ui.style_mut().wrap_mode = Some(egui::TextWrapMode::Extend);
         // Labels on nodes must not take the drag (text selection): it moves the block.
         ui.style_mut().interaction.selectable_labels = false;
-        let response = widget.show(&mut self.snarl, &mut viewer, ui);
-        self.to_global = viewer.to_global;
+        let held = click_selects(ui.ctx(), ui.max_rect());
+        let response = widget.show(&mut graph.snarl, &mut viewer, ui);
+        if let Some(modifiers) = held {
+            ui.ctx().input_mut(|i| i.modifiers = modifiers);
+        }
+        graph.to_global = viewer.to_global;
         let mut out = Output {
             actions: viewer.actions,
             ..Default::default()
@@ -351,26 +444,26 @@ impl Canvas {
         out.actions.extend(viewer.open.map(Action::Open));
         if let Some(drag) = response.dnd_release_payload::<PaletteDrag>() {
             if let Some(p) = ui.ctx().pointer_interact_pos() {
-                let g = self.to_global.inverse() * p;
+                let g = graph.to_global.inverse() * p;
                 out.actions.push(Action::Add {
                     kind: drag.0.to_string(),
                     pos: (g.x, g.y),
                 });
             }
         }
-        for (id, pos, view) in self.snarl.nodes_pos_ids() {
-            if self.positions.get(&id) != Some(&pos) {
+        for (id, pos, view) in graph.snarl.nodes_pos_ids() {
+            if graph.positions.get(&id) != Some(&pos) {
                 out.moved.push((view.node.layout_key(), (pos.x, pos.y)));
             }
         }
-        self.positions = self
+        graph.positions = graph
             .snarl
             .nodes_pos_ids()
             .map(|(id, p, _)| (id, p))
             .collect();
         out.selected = egui_snarl::ui::get_selected_nodes(id, ui.ctx())
             .into_iter()
-            .filter_map(|id| match &self.snarl.get_node(id)?.node {
+            .filter_map(|id| match &graph.snarl.get_node(id)?.node {
                 NodeRef::Block(n) => Some(n.clone()),
                 _ => None,
             })
@@ -379,9 +472,31 @@ impl Canvas {
     }
 }
 
+/// egui-snarl selects with Shift+click only. For the frame of a click in `area`, the
+/// modifiers it sees are changed so that a plain click selects just that block (or,
+/// on the background, nothing) and Shift+ or Ctrl+click adds to the selection. Returns
+/// the real modifiers, to put back once the graph is drawn.
+fn click_selects(ctx: &egui::Context, area: Rect) -> Option<Modifiers> {
+    ctx.input_mut(|i| {
+        let p = &i.pointer;
+        let click = p.primary_released() && p.could_any_button_be_click();
+        if !click || !p.interact_pos().is_some_and(|pos| area.contains(pos)) {
+            return None;
+        }
+        let held = i.modifiers;
+        let add = held.shift || held.command;
+        i.modifiers = if add {
+            Modifiers::SHIFT
+        } else {
+            Modifiers::SHIFT | Modifiers::COMMAND
+        };
+        Some(held)
+    })
+}
+
 struct Viewer<'a> {
     registry: &'a Registry,
-    highlight: Option<&'a str>,
+    marks: Marks<'a>,
     actions: Vec<Action>,
     to_global: TSTransform,
     /// The primary button was double-clicked this frame.
@@ -390,7 +505,30 @@ struct Viewer<'a> {
     open: Option<String>,
 }
 
+/// A pin's name, with its quantity and unit on hover; right-click for its menu.
+fn pin_label(ui: &mut Ui, p: &PortView) -> egui::Response {
+    ui.add(egui::Label::new(&p.name).sense(Sense::click()))
+        .on_hover_ui(|ui| {
+            ui.label(describe(p));
+            ui.small("right-click to probe");
+        })
+}
+
 impl Viewer<'_> {
+    /// The menu of a pin's label: record the signal `from` as an outport.
+    fn probe_menu(&mut self, label: &egui::Response, from: &str) {
+        label.context_menu(|ui| {
+            if ui
+                .button(format!("Probe {from}"))
+                .on_hover_text("record it as an outport: every run plots it")
+                .clicked()
+            {
+                self.actions.push(Action::Probe(from.to_string()));
+                ui.close();
+            }
+        });
+    }
+
     fn ends(&self, from: &OutPin, to: &InPin, snarl: &Snarl<NodeView>) -> (String, Target) {
         let a = &snarl[from.id.node];
         let b = &snarl[to.id.node];
@@ -433,11 +571,15 @@ impl SnarlViewer<NodeView> for Viewer<'_> {
         _outputs: &[OutPin],
         snarl: &Snarl<NodeView>,
     ) -> egui::Frame {
-        match (&snarl[node].node, self.highlight) {
-            (NodeRef::Block(n), Some(h)) if n == h => {
-                default.stroke(Stroke::new(2.5, Color32::from_rgb(255, 60, 60)))
-            }
-            _ => default,
+        let NodeRef::Block(n) = &snarl[node].node else {
+            return default;
+        };
+        if self.marks.error.contains(n) {
+            default.stroke(Stroke::new(2.5, Color32::from_rgb(255, 60, 60)))
+        } else if self.marks.changed.contains(n) {
+            default.stroke(Stroke::new(2.5, Color32::from_rgb(80, 220, 120)))
+        } else {
+            default
         }
     }
 
@@ -458,9 +600,14 @@ impl SnarlViewer<NodeView> for Viewer<'_> {
         let v = &snarl[pin.id.node];
         let p = &v.inputs[pin.id.input];
         if !matches!(v.node, NodeRef::Outport(_)) {
-            ui.label(&p.name).on_hover_ui(|ui| {
-                ui.label(describe(p));
+            let source = pin.remotes.first().map(|r| {
+                let from = &snarl[r.node];
+                from.output_end(r.output)
             });
+            let r = pin_label(ui, p);
+            if let Some(from) = source {
+                self.probe_menu(&r, &from);
+            }
         }
         pin_info(p)
     }
@@ -474,9 +621,8 @@ impl SnarlViewer<NodeView> for Viewer<'_> {
         let v = &snarl[pin.id.node];
         let p = &v.outputs[pin.id.output];
         if !matches!(v.node, NodeRef::Inport(_)) {
-            ui.label(&p.name).on_hover_ui(|ui| {
-                ui.label(describe(p));
-            });
+            let r = pin_label(ui, p);
+            self.probe_menu(&r, &v.output_end(pin.id.output));
         }
         pin_info(p)
     }
@@ -516,6 +662,17 @@ impl SnarlViewer<NodeView> for Viewer<'_> {
 
     fn show_graph_menu(&mut self, pos: Pos2, ui: &mut Ui, _snarl: &mut Snarl<NodeView>) {
         ui.label("Add block");
+        ui.menu_button("ports", |ui| {
+            for (name, summary) in ports("") {
+                if ui.button(name).on_hover_text(summary).clicked() {
+                    self.actions.push(Action::Add {
+                        kind: name.into(),
+                        pos: (pos.x, pos.y),
+                    });
+                    ui.close();
+                }
+            }
+        });
         for (category, kinds) in grouped(self.registry, "") {
             ui.menu_button(category, |ui| {
                 for k in kinds {
@@ -623,14 +780,35 @@ mod tests {
         add_block(&mut d, "tank", (0.0, 0.0));
         connect(&mut d, "pressure_source1.p", &Target::Outport("p".into()));
         let ifs = Interfaces::of(&reg, &d, None);
-        let mut c = Canvas::default();
-        c.sync(&Key::default(), &d, &ifs);
-        assert_eq!(c.snarl.nodes().count(), 3, "two blocks and one outport");
-        assert_eq!(c.snarl.wires().count(), 1);
-        let id = c.ids[&NodeRef::Block("pressure_source1".into())];
+        let mut g = Graph::default();
+        g.follow(&d, &ifs);
+        assert_eq!(g.snarl.nodes().count(), 3, "two blocks and one outport");
+        assert_eq!(g.snarl.wires().count(), 1);
+        let id = g.ids[&NodeRef::Block("pressure_source1".into())];
         assert_eq!(
-            c.snarl.get_node_info(id).unwrap().pos,
+            g.snarl.get_node_info(id).unwrap().pos,
             Pos2::new(10.0, 20.0)
         );
+    }
+
+    #[test]
+    fn blocks_keep_their_node_ids_while_they_exist() {
+        let reg = servoscope_blocks::registry();
+        let mut d = Diagram::default();
+        for _ in 0..3 {
+            add_block(&mut d, "gain", (0.0, 0.0));
+        }
+        let mut g = Graph::default();
+        g.follow(&d, &Interfaces::of(&reg, &d, None));
+        let before = g.ids.clone();
+        crate::edit::delete_blocks(&mut d, &["gain1".into()]);
+        g.follow(&d, &Interfaces::of(&reg, &d, None));
+        let gain3 = NodeRef::Block("gain3".into());
+        assert_eq!(g.ids[&gain3], before[&gain3]);
+        assert_eq!(g.snarl.nodes().count(), 2);
+        assert!(g
+            .snarl
+            .get_node(before[&NodeRef::Block("gain1".into())])
+            .is_none());
     }
 }

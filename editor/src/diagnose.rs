@@ -13,18 +13,23 @@ use std::sync::{Arc, Mutex};
 
 /// One proposed change: what it is and the model with it applied.
 #[derive(Clone, Debug)]
-pub struct Effect {
+pub struct Proposal {
     pub label: String,
     pub summary: String,
     pub diagram: Diagram,
+    /// The diagnosis's figures for it (none for the calibrated model).
+    pub candidate: Option<analysis::Candidate>,
 }
 
-/// What a diagnosis found: the error after each step, and the effects to try.
+/// What a diagnosis found, as the panel shows it: the error after each step, and the
+/// changes to try.
 #[derive(Clone, Debug, Default)]
-pub struct Diagnosis {
+pub struct Findings {
     /// `(step label, error)`: e.g. `("nominal", 0.12), ("+ friction", 0.05)`.
     pub ladder: Vec<(String, f64)>,
-    pub effects: Vec<Effect>,
+    pub proposals: Vec<Proposal>,
+    /// The verdict in one line (see [`headline`]).
+    pub headline: String,
 }
 
 /// The hook the diagnosis fills; runs on a worker thread.
@@ -35,7 +40,7 @@ pub trait Diagnoser: Send + Sync {
         model: &Diagram,
         experiments: &[Experiment],
         progress: &(dyn Fn(&str) + Sync),
-    ) -> Result<Diagnosis, String>;
+    ) -> Result<Findings, String>;
 }
 
 /// The engine's diagnosis with the block library's effect catalog.
@@ -47,7 +52,7 @@ impl Diagnoser for Engine {
         model: &Diagram,
         experiments: &[Experiment],
         progress: &(dyn Fn(&str) + Sync),
-    ) -> Result<Diagnosis, String> {
+    ) -> Result<Findings, String> {
         let registry = servoscope_blocks::registry();
         let catalog = servoscope_blocks::effects::catalog();
         let m = Model::from_diagram(model.clone());
@@ -69,7 +74,7 @@ impl Diagnoser for Engine {
 /// The ladder (the model's earlier versions on `data`, or its baseline; calibrated; best
 /// effect) and the effects to try; each proposed diagram records its version and error
 /// on `data` (the experiments) in its history, as the command line's `fit` and `apply` do.
-pub fn from_engine(d: &analysis::Diagnosis, data: &str) -> Diagnosis {
+pub fn from_engine(d: &analysis::Diagnosis, data: &str) -> Findings {
     let ladder = d
         .ladder(&d.calibrated_diagram.ladder(data))
         .into_iter()
@@ -81,12 +86,13 @@ pub fn from_engine(d: &analysis::Diagnosis, data: &str) -> Diagnosis {
         diagram.record_version(data, baseline, (label, 100.0 * error));
         diagram
     };
-    let mut effects = vec![Effect {
+    let mut proposals = vec![Proposal {
         label: "calibrated parameters".into(),
         summary: format!("error {:.3} %", 100.0 * d.calibrated.error),
         diagram: versioned(&d.calibrated_diagram, "calibrated", d.calibrated.error),
+        candidate: None,
     }];
-    effects.extend(d.candidates.iter().take(5).map(|c| Effect {
+    proposals.extend(d.candidates.iter().take(5).map(|c| Proposal {
         label: format!(
             "{} on {}{}",
             c.effect,
@@ -99,20 +105,26 @@ pub fn from_engine(d: &analysis::Diagnosis, data: &str) -> Diagnosis {
             &format!("+{} on {}", c.effect, c.block),
             c.error,
         ),
+        candidate: Some(c.clone()),
     }));
-    Diagnosis { ladder, effects }
+    let headline = headline(d);
+    Findings {
+        ladder,
+        proposals,
+        headline,
+    }
 }
 
 /// A diagnosis running on its worker thread.
 pub struct Pending {
-    rx: Receiver<Result<Diagnosis, String>>,
+    rx: Receiver<Result<Findings, String>>,
     status: Arc<Mutex<String>>,
 }
 
 /// The panel's state.
 #[derive(Default)]
 pub struct DiagnosePanel {
-    pub result: Option<Result<Diagnosis, String>>,
+    pub result: Option<Result<Findings, String>>,
     pub pending: Option<Pending>,
 }
 
@@ -187,14 +199,12 @@ impl DiagnosePanel {
                 ui.colored_label(egui::Color32::from_rgb(255, 90, 90), e);
             }
             Some(Ok(d)) => {
+                if !d.headline.is_empty() {
+                    ui.add(egui::Label::new(egui::RichText::new(&d.headline).strong()).wrap());
+                }
                 ladder_plot(ui, &d.ladder);
-                for e in &d.effects {
-                    ui.horizontal(|ui| {
-                        ui.label(&e.label).on_hover_text(&e.summary);
-                        if ui.button("apply effect").clicked() {
-                            req = Some(Request::Apply(Box::new(e.diagram.clone())));
-                        }
-                    });
+                if let Some(p) = proposals_table(ui, &d.proposals) {
+                    req = Some(Request::Apply(Box::new(p.diagram.clone())));
                 }
             }
         }
@@ -202,27 +212,113 @@ impl DiagnosePanel {
     }
 }
 
-/// The error ladder: one bar per step.
+/// The error ladder: one bar per step, numbered, and below it each step with its error.
 pub fn ladder_plot(ui: &mut Ui, ladder: &[(String, f64)]) {
-    let labels: Vec<String> = ladder.iter().map(|(l, _)| l.clone()).collect();
     let bars = ladder
         .iter()
         .enumerate()
-        .map(|(i, (l, e))| Bar::new(i as f64, *e).name(l).width(0.6))
+        .map(|(i, (l, e))| Bar::new(i as f64 + 1.0, 100.0 * e).name(l).width(0.6))
         .collect();
     Plot::new("error-ladder")
-        .height(160.0)
+        .height(140.0)
         .allow_scroll(false)
-        .x_axis_formatter(move |m, _| {
+        .allow_drag(false)
+        .include_y(0.0)
+        .x_axis_formatter(|m, _| {
             let i = m.value.round();
-            if (m.value - i).abs() < 1e-6 && i >= 0.0 {
-                labels.get(i as usize).cloned().unwrap_or_default()
+            let whole = (m.value - i).abs() < 1e-6 && i >= 1.0;
+            if whole {
+                format!("{i}")
             } else {
                 String::new()
             }
         })
-        .y_axis_label("error")
+        .y_axis_label("error [%]")
         .show(ui, |p| p.bar_chart(BarChart::new("error", bars)));
+    egui::Grid::new("ladder-values")
+        .striped(true)
+        .show(ui, |ui| {
+            for (i, (label, e)) in ladder.iter().enumerate() {
+                ui.label(format!("{}", i + 1));
+                ui.label(label);
+                ui.label(format!("{:.3} %", 100.0 * e));
+                ui.end_row();
+            }
+        });
+}
+
+/// The proposals with their figures in view; returns the one whose Apply was clicked.
+fn proposals_table<'a>(ui: &mut Ui, proposals: &'a [Proposal]) -> Option<&'a Proposal> {
+    let mut chosen = None;
+    egui::Grid::new("proposals").striped(true).show(ui, |ui| {
+        for h in ["change", "error", "gain", "", ""] {
+            ui.strong(h);
+        }
+        ui.end_row();
+        for p in proposals {
+            ui.label(&p.label).on_hover_text(&p.summary);
+            match &p.candidate {
+                Some(c) => {
+                    ui.label(format!("{:.3} %", 100.0 * c.error));
+                    ui.label(format!("{:.1}", c.bic_gain)).on_hover_text(
+                        "chi2 decrease over the calibrated model, less ln N per added parameter",
+                    );
+                    ui.label(if c.significant {
+                        "significant"
+                    } else {
+                        "not significant"
+                    });
+                }
+                None => {
+                    ui.label(&p.summary);
+                    ui.label("");
+                    ui.label("");
+                }
+            }
+            if ui.button("apply effect").clicked() {
+                chosen = Some(p);
+            }
+            ui.end_row();
+            if let Some(c) = p.candidate.as_ref().filter(|c| !c.evidence.is_empty()) {
+                ui.label("");
+                ui.add(egui::Label::new(egui::RichText::new(&c.evidence).small()).wrap());
+                ui.end_row();
+            }
+        }
+    });
+    chosen
+}
+
+/// The verdict in one line: the missing effect with its fitted parameters and the error
+/// it leaves, or that no effect of the catalog explains the data better.
+pub fn headline(d: &analysis::Diagnosis) -> String {
+    let calibrated = 100.0 * d.calibrated.error;
+    let Some(c) = d.best() else {
+        return format!(
+            "nothing is missing: no effect of the catalog explains the data better than \
+             the calibrated model (error {calibrated:.3} %)"
+        );
+    };
+    let params: String = c
+        .params
+        .iter()
+        .map(|(n, (v, s))| format!(", {n} = {} ± {}", short(*v), short(*s)))
+        .collect();
+    format!(
+        "missing: {} on {}{params}; the error falls from {calibrated:.3} % to {:.3} %",
+        c.effect,
+        c.block,
+        100.0 * c.error
+    )
+}
+
+/// A number rounded to a thousandth, or in exponent form far from 1.
+fn short(x: f64) -> String {
+    if x == 0.0 || (1e-2..1e4).contains(&x.abs()) {
+        format!("{}", (x * 1e3).round() / 1e3)
+    } else {
+        format!("{x:.2e}")
+    }
 }
 
 #[cfg(test)]
@@ -261,18 +357,23 @@ mod tests {
             .diagnose(&model, std::slice::from_ref(&exp), &|_| {})
             .unwrap();
         assert!(d.ladder[1].1 < 0.1 * d.ladder[0].1, "{:?}", d.ladder);
-        let ParamValue::Number(k) = d.effects[0].diagram.parameters["k"].value else {
+        assert!(
+            d.headline.starts_with("nothing is missing"),
+            "{}",
+            d.headline
+        );
+        let ParamValue::Number(k) = d.proposals[0].diagram.parameters["k"].value else {
             panic!("k not a number")
         };
         assert!((k - 2.0).abs() < 0.01, "k = {k}");
         // The calibrated model carries its history on this data.
-        let history = d.effects[0].diagram.ladder("bench");
+        let history = d.proposals[0].diagram.ladder("bench");
         let labels: Vec<&str> = history.iter().map(|(l, _)| l.as_str()).collect();
         assert_eq!(labels, ["baseline", "calibrated"]);
         assert!(history[1].1 < 0.1 * history[0].1, "{history:?}");
         // Diagnosing that version again, the ladder starts from its history.
         let again = Engine
-            .diagnose(&d.effects[0].diagram, &[exp], &|_| {})
+            .diagnose(&d.proposals[0].diagram, &[exp], &|_| {})
             .unwrap();
         let labels: Vec<&str> = again.ladder.iter().map(|(l, _)| l.as_str()).collect();
         assert_eq!(

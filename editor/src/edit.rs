@@ -3,7 +3,9 @@
 //! unit-testable on its own.
 
 use indexmap::IndexMap;
-use servoscope_engine::diagram::{BlockDef, Diagram, Outport, ParamValue, Wire};
+use serde::{Deserialize, Serialize};
+use servoscope_engine::diagram::{BlockDef, Diagram, Inport, Outport, ParamValue, Wire};
+use servoscope_engine::Quantity;
 
 /// The input end of a wire: a block input (`block.port`) or a root outport (by name).
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
@@ -33,6 +35,60 @@ pub fn add_block(d: &mut Diagram, kind: &str, pos: (f32, f32)) -> String {
     d.blocks.insert(name.clone(), BlockDef::new(kind));
     d.layout.insert(name.clone(), pos);
     name
+}
+
+/// Adds an inport (a signal, 0 when no data drives it) at `pos`; returns its name.
+pub fn add_inport(d: &mut Diagram, pos: (f32, f32)) -> String {
+    let name = unique_name(d, "in");
+    d.inports.push(Inport {
+        name: name.clone(),
+        quantity: Quantity::Signal,
+        default: 0.0,
+    });
+    d.layout.insert(format!("in:{name}"), pos);
+    name
+}
+
+/// Adds an outport reading `from` (empty: not wired yet) at `pos`; returns its name.
+pub fn add_outport(d: &mut Diagram, pos: (f32, f32), from: &str) -> String {
+    let stem = match from.replace(['.', '/'], "_") {
+        s if s.is_empty() => "out".to_string(),
+        s => s,
+    };
+    let name = (0..)
+        .map(|i| match i {
+            0 if !from.is_empty() => stem.clone(),
+            0 => format!("{stem}1"),
+            i => format!("{stem}{}", i + 1),
+        })
+        .find(|n| d.outports.iter().all(|o| &o.name != n))
+        .expect("some name is free");
+    d.outports.push(Outport {
+        name: name.clone(),
+        from: from.to_string(),
+    });
+    d.layout.insert(format!("out:{name}"), pos);
+    name
+}
+
+/// Records output `from` (`block.port`) as an outport, placed right of its block, so
+/// that every run plots it and the saved model keeps it; returns the outport's name
+/// (an outport that already reads `from` is kept).
+pub fn probe(d: &mut Diagram, from: &str) -> String {
+    if let Some(o) = d.outports.iter().find(|o| o.from == from) {
+        return o.name.clone();
+    }
+    let (x, y) = d.layout.get(block_of(from)).copied().unwrap_or_default();
+    add_outport(d, (x + 200.0, y), from)
+}
+
+/// Blocks of `new` that `old` does not have, or has with other settings.
+pub fn changed_blocks(old: &Diagram, new: &Diagram) -> Vec<String> {
+    new.blocks
+        .iter()
+        .filter(|(n, b)| old.blocks.get(*n) != Some(b))
+        .map(|(n, _)| n.clone())
+        .collect()
 }
 
 /// Connects output `from` (`block.port` or an inport name) to `to`. An input has one
@@ -225,7 +281,7 @@ pub fn valid_depth(d: &Diagram, path: &[String]) -> usize {
 }
 
 /// Blocks and the wires among them, as copied.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Clip {
     pub blocks: IndexMap<String, BlockDef>,
     pub layout: IndexMap<String, (f32, f32)>,
@@ -236,6 +292,16 @@ pub struct Clip {
 impl Clip {
     pub fn is_empty(&self) -> bool {
         self.blocks.is_empty()
+    }
+
+    /// The clip as text for the system clipboard (RON).
+    pub fn to_text(&self) -> Result<String, String> {
+        ron::to_string(self).map_err(|e| e.to_string())
+    }
+
+    /// A clip copied as text, if `text` is one.
+    pub fn from_text(text: &str) -> Option<Clip> {
+        ron::from_str::<Clip>(text).ok().filter(|c| !c.is_empty())
     }
 }
 
@@ -293,6 +359,7 @@ pub fn paste(d: &mut Diagram, clip: &Clip, offset: (f32, f32)) -> Vec<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use servoscope_engine::diagram::Parameter;
 
     fn two_gains() -> Diagram {
         let mut d = Diagram::default();
@@ -386,6 +453,43 @@ mod tests {
         }
         assert!(rename_block(&mut d, "nope", "x").is_err());
         assert_eq!(d, before, "refused renames change nothing");
+    }
+
+    #[test]
+    fn ports_and_probes_are_added_with_fresh_names() {
+        let mut d = two_gains();
+        assert_eq!(add_inport(&mut d, (0.0, 0.0)), "in1");
+        assert_eq!(add_inport(&mut d, (0.0, 50.0)), "in2");
+        assert_eq!(d.layout["in:in2"], (0.0, 50.0));
+        assert_eq!(add_outport(&mut d, (9.0, 9.0), ""), "out1");
+        assert_eq!(add_outport(&mut d, (9.0, 9.0), ""), "out2");
+        assert_eq!(probe(&mut d, "gain2.y"), "gain2_y");
+        assert_eq!(d.layout["out:gain2_y"], (300.0, 0.0), "right of gain2");
+        assert_eq!(probe(&mut d, "gain2.y"), "gain2_y", "probed once");
+        let names: Vec<&str> = d.outports.iter().map(|o| o.name.as_str()).collect();
+        assert_eq!(names, ["out1", "out2", "gain2_y"]);
+        assert_eq!(d.outports[2].from, "gain2.y");
+    }
+
+    #[test]
+    fn a_clip_survives_the_system_clipboard() {
+        let d = two_gains();
+        let clip = copy_blocks(&d, &["gain1".into(), "gain2".into()]);
+        let back = Clip::from_text(&clip.to_text().unwrap()).unwrap();
+        assert_eq!(back, clip);
+        assert_eq!(Clip::from_text("some other text"), None);
+    }
+
+    #[test]
+    fn changed_blocks_are_the_new_and_the_edited_ones() {
+        let old = two_gains();
+        let mut new = old.clone();
+        set_block_param(&mut new, "gain2", "k", Some(2.0.into()));
+        add_block(&mut new, "sum", (0.0, 0.0));
+        new.parameters
+            .insert("m".into(), Parameter::new(1.0, "kg", None, ""));
+        assert_eq!(changed_blocks(&old, &new), ["gain2", "sum1"]);
+        assert!(changed_blocks(&old, &old).is_empty());
     }
 
     #[test]

@@ -65,6 +65,8 @@ pub struct Recovery {
     pub file: PathBuf,
     /// The model file it was autosaved from, if it had one.
     pub original: Option<PathBuf>,
+    /// When it was written.
+    pub saved: Option<std::time::SystemTime>,
 }
 
 fn recovery_dir(config: &Path) -> PathBuf {
@@ -92,7 +94,7 @@ pub fn write_recovery(file: &Path, doc: &Document) -> Result<(), String> {
     atomic_write(file, text.as_bytes()).map_err(|e| e.to_string())
 }
 
-/// Recovery files left by an earlier session (one that did not close cleanly).
+/// Recovery files left by an earlier session (one that ended with unsaved work).
 pub fn list_recoveries(config: &Path) -> Vec<Recovery> {
     let Ok(entries) = std::fs::read_dir(recovery_dir(config)) else {
         return Vec::new();
@@ -110,7 +112,12 @@ pub fn list_recoveries(config: &Path) -> Vec<Recovery> {
                 .strip_prefix(RECOVERY_TAG)
                 .filter(|s| !s.trim().is_empty())
                 .map(|s| PathBuf::from(s.trim()));
-            Recovery { file, original }
+            let saved = std::fs::metadata(&file).and_then(|m| m.modified()).ok();
+            Recovery {
+                file,
+                original,
+                saved,
+            }
         })
         .collect();
     out.sort_by(|a, b| a.file.cmp(&b.file));
@@ -139,7 +146,7 @@ pub fn discard(r: &Recovery) {
     let _ = std::fs::remove_file(&r.file);
 }
 
-/// When to autosave: every `interval`, and only documents changed since.
+/// When to autosave: at most once per `interval`, and only documents changed since.
 #[derive(Debug)]
 pub struct Autosave {
     pub interval: Duration,

@@ -123,7 +123,7 @@ impl Inspector {
                 request = asked.or(renamed);
                 ui.separator();
             }
-            self.model_ui(ui, doc);
+            self.model_ui(ui, doc, ifs);
         });
         request
     }
@@ -291,7 +291,7 @@ impl Inspector {
         request
     }
 
-    fn model_ui(&mut self, ui: &mut Ui, doc: &mut Focus) {
+    fn model_ui(&mut self, ui: &mut Ui, doc: &mut Focus, ifs: &Interfaces) {
         ui.heading(if doc.is_root() { "Model" } else { "Subsystem" });
         let params = doc.diagram().parameters.clone();
         egui::Grid::new("model-params")
@@ -354,6 +354,7 @@ impl Inspector {
                 self.new_param.clear();
             }
         });
+        ports_ui(ui, doc, ifs);
         if !doc.is_root() {
             return;
         }
@@ -427,6 +428,69 @@ fn sources(
         }
     }
     out
+}
+
+/// The diagram's inports (quantity, value without data) and outports (what they read).
+fn ports_ui(ui: &mut Ui, doc: &mut Focus, ifs: &Interfaces) {
+    let d = doc.diagram().clone();
+    if d.inports.is_empty() && d.outports.is_empty() {
+        return;
+    }
+    ui.separator();
+    ui.strong("Ports");
+    egui::Grid::new("ports").num_columns(3).show(ui, |ui| {
+        for (k, ip) in d.inports.iter().enumerate() {
+            let label = ui.label(format!("inport {}", ip.name)).id;
+            let mut q = ip.quantity;
+            egui::ComboBox::from_id_salt(("inport-quantity", k))
+                .selected_text(q.name())
+                .show_ui(ui, |ui| {
+                    for x in servoscope_engine::Quantity::ALL {
+                        ui.selectable_value(&mut q, x, x.name());
+                    }
+                })
+                .response
+                .labelled_by(label);
+            let mut v = ip.default;
+            let r = ui
+                .add(
+                    egui::DragValue::new(&mut v)
+                        .speed(0.01)
+                        .suffix(format!(" {}", q.si_unit())),
+                )
+                .on_hover_text("its value when no data drives it");
+            if q != ip.quantity || r.changed() {
+                doc.edit_merged(&format!("inport {k}"), |d| {
+                    d.inports[k].quantity = q;
+                    d.inports[k].default = v;
+                });
+            }
+            ui.end_row();
+        }
+        for (k, op) in d.outports.iter().enumerate() {
+            let label = ui.label(format!("outport {}", op.name)).id;
+            let mut from = op.from.clone();
+            let shown = if from.is_empty() {
+                "(none)"
+            } else {
+                from.as_str()
+            }
+            .to_string();
+            egui::ComboBox::from_id_salt(("outport-source", k))
+                .selected_text(shown)
+                .show_ui(ui, |ui| {
+                    for s in sources(&d, ifs, None) {
+                        ui.selectable_value(&mut from, s.clone(), s);
+                    }
+                })
+                .response
+                .labelled_by(label);
+            if from != op.from {
+                doc.edit(|d| d.outports[k].from = from);
+            }
+            ui.end_row();
+        }
+    });
 }
 
 /// The unit of a block parameter that names a model parameter.

@@ -1,9 +1,10 @@
-//! `servoscope-editor [MODEL.ron] [--csv DATA.csv] [--run]`: the desktop editor.
+//! `servoscope-editor [MODEL.ron] [--csv DATA.csv] [--run] [--diagnose]`: the desktop
+//! editor (arguments act in order: `--diagnose` diagnoses the model on the data loaded).
 //! Environment: `SERVOSCOPE_CONFIG_DIR` (recent files, recovery), `SERVOSCOPE_MODELS`
-//! (reference models), `SERVOSCOPE_AUTOSAVE_SECS` (default 30), `SERVOSCOPE_NATIVE_DIALOGS=0`
+//! (reference models), `SERVOSCOPE_AUTOSAVE_SECS` (default 2), `SERVOSCOPE_NATIVE_DIALOGS=0`
 //! (the in-app path dialogs instead of the system file dialogs).
 
-use servoscope_editor::{files, App};
+use servoscope_editor::{files, App, Command};
 use std::path::PathBuf;
 
 struct Window(App);
@@ -19,24 +20,25 @@ impl eframe::App for Window {
 
 fn main() -> eframe::Result {
     let mut app = App::new(servoscope_blocks::registry(), files::config_dir());
-    app.native_dialogs = std::env::var("SERVOSCOPE_NATIVE_DIALOGS").map_or(true, |v| v != "0");
+    app.set_native_dialogs(std::env::var("SERVOSCOPE_NATIVE_DIALOGS").map_or(true, |v| v != "0"));
     let autosave = std::env::var("SERVOSCOPE_AUTOSAVE_SECS").ok();
     if let Some(secs) = autosave.and_then(|s| s.parse::<u64>().ok()) {
         app.set_autosave_interval(std::time::Duration::from_secs(secs.max(1)));
     }
     let mut args = std::env::args().skip(1);
-    let mut run = false;
     while let Some(a) = args.next() {
         match a.as_str() {
-            "--run" => run = true,
+            "--run" => app.send(Command::Run),
+            "--diagnose" => {
+                app.send(Command::ShowPage(servoscope_editor::app::Page::Diagnose));
+                app.send(Command::RunDiagnosis);
+            }
             "--csv" => {
                 if let Some(p) = args.next() {
-                    app.measure_dialog.path = p;
-                    app.measure_dialog.read_columns();
-                    app.load_measurement();
+                    app.send(Command::LoadCsv(PathBuf::from(p)));
                 }
             }
-            path => app.open_path(&PathBuf::from(path)),
+            path => app.send(Command::Open(PathBuf::from(path))),
         }
     }
     let options = eframe::NativeOptions {
@@ -48,11 +50,6 @@ fn main() -> eframe::Result {
     eframe::run_native(
         "Servoscope",
         options,
-        Box::new(move |cc| {
-            if run {
-                app.start_run(&cc.egui_ctx);
-            }
-            Ok(Box::new(Window(app)))
-        }),
+        Box::new(move |_cc| Ok(Box::new(Window(app)))),
     )
 }

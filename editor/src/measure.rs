@@ -1,7 +1,8 @@
-//! Measured data: the CSV mapping dialog (file column -> model name, unit), loading the
-//! experiment through the engine, and the engine's comparison of a run with it.
+//! Measured data: the CSV mapping dialog (file column -> model name, unit), loading
+//! experiments (one CSV, or a suite file of several) through the engine, and the
+//! engine's comparison of a run with one.
 
-use servoscope_analysis::experiment::Experiment;
+use servoscope_analysis::experiment::{self, Experiment};
 use servoscope_analysis::io::{read_table, ColumnMap, ReadOptions};
 use servoscope_analysis::metrics::{compare_trace, ExperimentFit};
 use servoscope_engine::Trace;
@@ -66,11 +67,27 @@ pub fn column_maps(rows: &[MapRow]) -> Result<Vec<ColumnMap>, String> {
         .collect()
 }
 
-/// A loaded measurement.
+/// A loaded measurement: one experiment.
 #[derive(Clone, Debug)]
 pub struct Measurement {
+    /// The CSV file, or the suite file it came with.
     pub path: PathBuf,
     pub experiment: Experiment,
+    /// The error (mean NRMSE) of the latest run on it.
+    pub last_error: Option<f64>,
+}
+
+/// Loads every experiment of a suite file (RON: files, column maps, parameters).
+pub fn load_suite(path: &Path) -> Result<Vec<Measurement>, String> {
+    let exps = experiment::load_suite(path).map_err(|e| e.to_string())?;
+    Ok(exps
+        .into_iter()
+        .map(|experiment| Measurement {
+            path: path.to_path_buf(),
+            experiment,
+            last_error: None,
+        })
+        .collect())
 }
 
 /// Loads the CSV with the rows' mapping.
@@ -80,6 +97,7 @@ pub fn load(path: &Path, rows: &[MapRow]) -> Result<Measurement, String> {
     Ok(Measurement {
         path: path.to_path_buf(),
         experiment,
+        last_error: None,
     })
 }
 

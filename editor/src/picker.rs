@@ -6,6 +6,7 @@ use std::future::Future;
 use std::path::{Path, PathBuf};
 use std::pin::Pin;
 use std::sync::mpsc::{self, Receiver, TryRecvError};
+use std::time::{Duration, Instant};
 
 type Answer = Pin<Box<dyn Future<Output = Option<rfd::FileHandle>> + Send>>;
 
@@ -16,10 +17,21 @@ pub enum Purpose {
     SaveAs,
 }
 
+/// A dialog that answers with nothing sooner than this never showed: the system has
+/// no file dialog (no desktop portal, no zenity).
+const NO_DIALOG: Duration = Duration::from_millis(700);
+
+/// A system dialog on its way: what it is for, when it started, its answer.
+struct Pending {
+    purpose: Purpose,
+    started: Instant,
+    rx: Receiver<Option<PathBuf>>,
+}
+
 /// At most one system file dialog in progress.
 #[derive(Default)]
 pub struct Picker {
-    pending: Option<(Purpose, Receiver<Option<PathBuf>>)>,
+    pending: Option<Pending>,
 }
 
 impl Picker {
@@ -54,25 +66,31 @@ impl Picker {
             let _ = tx.send(path);
             ctx.request_repaint();
         });
-        self.pending = Some((purpose, rx));
+        self.pending = Some(Pending {
+            purpose,
+            started: Instant::now(),
+            rx,
+        });
     }
 
     /// The answer once the dialog has closed: the chosen file, or `None` when cancelled
-    /// (a file to save gets the `.ron` extension if it has none).
-    pub fn poll(&mut self) -> Option<(Purpose, Option<PathBuf>)> {
-        let (purpose, rx) = self.pending.as_ref()?;
-        let purpose = *purpose;
-        let answer = match rx.try_recv() {
+    /// (a file to save gets the `.ron` extension if it has none), and whether "no file"
+    /// came too fast for any dialog to have been shown.
+    pub fn poll(&mut self) -> Option<(Purpose, Option<PathBuf>, bool)> {
+        let p = self.pending.as_ref()?;
+        let answer = match p.rx.try_recv() {
             Ok(path) => path,
             Err(TryRecvError::Empty) => return None,
             Err(TryRecvError::Disconnected) => None,
         };
+        let (purpose, at_once) = (p.purpose, p.started.elapsed() < NO_DIALOG);
         self.pending = None;
         let answer = match purpose {
             Purpose::SaveAs => answer.map(|p| p.with_extension(ext_or_ron(&p))),
             Purpose::Open => answer,
         };
-        Some((purpose, answer))
+        let none_at_once = answer.is_none() && at_once;
+        Some((purpose, answer, none_at_once))
     }
 }
 

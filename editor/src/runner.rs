@@ -6,11 +6,68 @@ use servoscope_analysis::io::Table;
 use servoscope_engine::compile::compile;
 use servoscope_engine::diagram::Diagram;
 use servoscope_engine::expr::Scope;
+use servoscope_engine::simulate::Series;
+use servoscope_engine::Compiled;
 use servoscope_engine::{simulate, Inputs, Registry, RunSpec, Trace};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{channel, Receiver, TryRecvError};
 use std::sync::Arc;
+
+/// What drives the inports of a run without measured data.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum NoData {
+    /// Every inport holds its default value.
+    #[default]
+    Defaults,
+    /// Every inport steps from its default by `by` (SI) at time `at` [s].
+    Step { by: f64, at: f64 },
+}
+
+impl NoData {
+    /// What a run without data does to the inports of `d`, in words ("" without any).
+    pub fn describe(self, d: &Diagram) -> String {
+        let each = d.inports.iter().map(|i| {
+            let unit = i.quantity.si_unit();
+            match self {
+                NoData::Defaults => format!("{} held at {} {unit}", i.name, i.default),
+                NoData::Step { by, at } => {
+                    format!(
+                        "{} steps {} → {} {unit} at {at} s",
+                        i.name,
+                        i.default,
+                        i.default + by
+                    )
+                }
+            }
+        });
+        let all: Vec<String> = each.collect();
+        if all.is_empty() {
+            String::new()
+        } else {
+            format!("no data: {}", all.join(", "))
+        }
+    }
+
+    /// The inputs of `model` over `[0, t_end]` and their breakpoints.
+    fn inputs(self, model: &Compiled, t_end: f64) -> (Inputs, Vec<f64>) {
+        let NoData::Step { by, at } = self else {
+            return (Inputs::none(model), Vec::new());
+        };
+        // A step as a ramp over a millionth of the run (a series has no jumps).
+        let rise = 1e-6 * t_end.max(at).max(1e-9);
+        let t = vec![0.0, at, at + rise, (at + rise).max(t_end) + rise];
+        let series = model
+            .inputs()
+            .iter()
+            .map(|i| {
+                let (a, b) = (i.default, i.default + by);
+                Some(Series::new(t.clone(), vec![a, a, b, b]))
+            })
+            .collect();
+        (Inputs { series }, vec![at, at + rise])
+    }
+}
 
 /// What to run: a snapshot of the diagram and, optionally, measured data that drives
 /// the inports and sets the output times.
@@ -22,6 +79,10 @@ pub struct RunRequest {
     /// The diagram is what the file holds (messages may then cite its lines).
     pub saved: bool,
     pub table: Option<Arc<Table>>,
+    /// Parameter values (SI) that belong to the table's experiment.
+    pub overrides: Scope,
+    /// What drives the inports when there is no table.
+    pub no_data: NoData,
     pub probes: Vec<String>,
 }
 
@@ -106,17 +167,17 @@ fn run(
 ) -> Result<Trace, String> {
     let source = crate::ports::source(req.path.as_deref(), req.saved);
     let mut compiled =
-        compile(&req.diagram, registry, &source, &Scope::new()).map_err(|e| e.to_string())?;
+        compile(&req.diagram, registry, &source, &req.overrides).map_err(|e| e.to_string())?;
     let sim = &req.diagram.simulation;
     let result = match &req.table {
         Some(table) => run_compiled(&mut compiled, table, sim, &req.probes, progress),
         None => {
-            let mut inputs = Inputs::none(&compiled);
+            let (mut inputs, breakpoints) = req.no_data.inputs(&compiled, sim.t_end);
             let spec = RunSpec {
                 t_start: 0.0,
                 t_end: sim.t_end,
                 output_times: None,
-                breakpoints: Vec::new(),
+                breakpoints,
                 probes: req.probes.clone(),
             };
             simulate(&mut compiled, sim, &mut inputs, &spec, progress)
@@ -148,6 +209,8 @@ mod tests {
             path: None,
             saved: false,
             table: None,
+            overrides: Scope::new(),
+            no_data: NoData::Defaults,
             probes: Vec::new(),
         }
     }
@@ -163,6 +226,34 @@ mod tests {
         };
         assert_eq!(trace.names, ["y"]);
         assert_eq!(*trace.values[0].last().unwrap(), 1.0);
+    }
+
+    #[test]
+    fn without_data_inports_hold_their_default_or_step() {
+        let text = r#"Model(
+            inports: [(name: "u", quantity: position, default: 0.5)],
+            outports: [(name: "y", from: "u")],
+            simulation: (t_end: 1.0, output_dt: 0.01),
+        )"#;
+        let mut req = request();
+        req.diagram = parse_diagram(text, "u.ron").unwrap();
+        let reg = servoscope_blocks::registry();
+        let y = |req: &RunRequest, t: f64| {
+            let trace = run_blocking(req, &reg).unwrap();
+            let k = trace.time.iter().position(|&x| x >= t).unwrap();
+            trace.values[0][k]
+        };
+        assert_eq!(y(&req, 0.9), 0.5);
+        assert_eq!(
+            req.no_data.describe(&req.diagram),
+            "no data: u held at 0.5 m"
+        );
+        req.no_data = NoData::Step { by: 0.25, at: 0.3 };
+        assert_eq!((y(&req, 0.2), y(&req, 0.5)), (0.5, 0.75));
+        assert_eq!(
+            req.no_data.describe(&req.diagram),
+            "no data: u steps 0.5 → 0.75 m at 0.3 s"
+        );
     }
 
     #[test]

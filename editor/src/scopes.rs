@@ -2,8 +2,9 @@
 //! data over them, residuals and the engine's fit figures.
 
 use crate::measure::Measurement;
+use crate::runner::NoData;
 use egui::{Color32, Ui};
-use egui_plot::{Legend, Line, LineStyle, Plot, PlotPoints};
+use egui_plot::{Corner, Legend, Line, LineStyle, Plot, PlotPoints};
 use servoscope_analysis::metrics::ExperimentFit;
 use servoscope_engine::Trace;
 use std::collections::BTreeSet;
@@ -31,6 +32,8 @@ pub struct Scopes {
     /// Extra signals (`block.port`) recorded by the next runs.
     pub probes: Vec<String>,
     probe_text: String,
+    /// What drives the inports of a run without data.
+    pub no_data: NoData,
 }
 
 fn colour(i: usize) -> Color32 {
@@ -79,8 +82,41 @@ impl Scopes {
         }
     }
 
-    /// Shows the run list, channel toggles, fit table and the plots.
-    pub fn ui(&mut self, ui: &mut Ui, measurement: Option<&Measurement>) {
+    /// The row that chooses what drives the inports when there is no data.
+    fn no_data_ui(&mut self, ui: &mut Ui) {
+        ui.horizontal(|ui| {
+            ui.label("Without data, inports:");
+            let step = NoData::Step { by: 1.0, at: 0.1 };
+            let held = matches!(self.no_data, NoData::Defaults);
+            if ui.selectable_label(held, "hold their defaults").clicked() {
+                self.no_data = NoData::Defaults;
+            }
+            if ui.selectable_label(!held, "step").clicked() && held {
+                self.no_data = step;
+            }
+            if let NoData::Step { by, at } = &mut self.no_data {
+                let l = ui.label("by").id;
+                ui.add(egui::DragValue::new(by).speed(0.01))
+                    .on_hover_text("in the inport's SI unit")
+                    .labelled_by(l);
+                let l = ui.label("at").id;
+                ui.add(
+                    egui::DragValue::new(at)
+                        .speed(0.01)
+                        .range(0.0..=1e6)
+                        .suffix(" s"),
+                )
+                .labelled_by(l);
+            }
+        });
+    }
+
+    /// Shows the run list, channel toggles, fit table and the plots; `inports`: the model
+    /// has inports (a run without data then holds or steps them).
+    pub fn ui(&mut self, ui: &mut Ui, measurement: Option<&Measurement>, inports: bool) {
+        if measurement.is_none() && inports {
+            self.no_data_ui(ui);
+        }
         ui.horizontal_wrapped(|ui| {
             ui.strong("Runs:");
             for (i, r) in self.runs.iter_mut().enumerate() {
@@ -165,11 +201,27 @@ impl Scopes {
                 Some(r.trace.quantities[i].si_unit())
             })
             .unwrap_or("");
+        let (lo, hi, last) = self.span(ch);
+        // A constant trace keeps a readable axis instead of zooming into round-off.
+        let pad = if hi - lo > 1e-9 * hi.abs().max(lo.abs()) {
+            0.0
+        } else {
+            (1e-3 * hi.abs()).max(1e-12)
+        };
+        // The legend goes where the traces are not: below them when they end high.
+        let corner = if last > 0.5 * (lo + hi) {
+            Corner::RightBottom
+        } else {
+            Corner::RightTop
+        };
         Plot::new(("scope", ch))
             .height(h)
-            .legend(Legend::default())
+            .legend(Legend::default().position(corner).background_alpha(0.6))
             .link_axis("scopes", [true, false])
+            .x_axis_label("t [s]")
             .y_axis_label(format!("{ch} [{unit}]"))
+            .include_y(lo - pad)
+            .include_y(hi + pad)
             .show(ui, |p| {
                 for (i, r) in self.runs.iter().enumerate().filter(|(_, r)| r.visible) {
                     if let Some(y) = r.trace.channel(ch) {
@@ -192,10 +244,30 @@ impl Scopes {
             });
     }
 
+    /// The lowest and highest value of channel `ch` over the shown runs, and where the
+    /// latest one ends.
+    fn span(&self, ch: &str) -> (f64, f64, f64) {
+        let shown = self.runs.iter().filter(|r| r.visible);
+        let values = shown.filter_map(|r| r.trace.channel(ch));
+        let (lo, hi) = values
+            .clone()
+            .flatten()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+                (lo.min(v), hi.max(v))
+            });
+        let last = values.last().and_then(|v| v.last().copied());
+        if lo.is_finite() && hi.is_finite() {
+            (lo, hi, last.unwrap_or(hi))
+        } else {
+            (0.0, 0.0, 0.0)
+        }
+    }
+
     fn residual_plot(&self, ui: &mut Ui, ch: &str, h: f32) {
         Plot::new(("residual", ch))
             .height(h)
             .link_axis("scopes", [true, false])
+            .x_axis_label("t [s]")
             .y_axis_label(format!("{ch} residual"))
             .show(ui, |p| {
                 for (i, r) in self.runs.iter().enumerate().filter(|(_, r)| r.visible) {

@@ -101,7 +101,7 @@ fn frames(
 fn frame_time_of_a_300_block_model() {
     let cfg = tempfile::tempdir().unwrap();
     let mut app = App::new(servoscope_blocks::registry(), cfg.path().to_path_buf());
-    app.live_tuning = false;
+    app.set_live_tuning(false);
     let d = big_model();
     let wires: usize = d.wires.iter().map(|w| w.to.len()).sum();
     app.add_document(Document::new(d, None));

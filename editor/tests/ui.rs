@@ -4,9 +4,9 @@ use egui::{Key, Modifiers};
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 use servoscope_analysis::experiment::Experiment;
-use servoscope_editor::diagnose::{Diagnoser, Diagnosis, Effect};
+use servoscope_editor::diagnose::{Diagnoser, Findings, Proposal};
 use servoscope_editor::edit::source_of;
-use servoscope_editor::App;
+use servoscope_editor::{App, Command};
 use servoscope_engine::diagram::Diagram;
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -22,12 +22,19 @@ fn harness(config: &Path) -> Harness<'static, App> {
 /// Steps the UI until the run in progress has finished (or `limit` passes).
 fn wait_for_run(h: &mut Harness<'_, App>, limit: Duration) {
     let t0 = Instant::now();
-    while h.state().runner.is_some() {
+    while h.state().is_running() {
         assert!(t0.elapsed() < limit, "run did not finish in {limit:?}");
         std::thread::sleep(Duration::from_millis(20));
         h.step();
     }
     h.run();
+}
+
+fn rename(from: &str, to: &str) -> Command {
+    Command::Rename {
+        from: from.into(),
+        to: to.into(),
+    }
 }
 
 fn pick(h: &mut Harness<'_, App>, combo: &str, option: &str) {
@@ -64,7 +71,7 @@ fn open_reference_model_add_connect_run_undo() {
     h.run();
     h.get_by_label("ddv_actuator.ron").click();
     h.run();
-    assert_eq!(h.state().tabs.len(), 1);
+    assert_eq!(h.state().tabs().len(), 1);
     assert!(
         h.state().tab().unwrap().check.is_ok(),
         "{:?}",
@@ -99,8 +106,8 @@ fn open_reference_model_add_connect_run_undo() {
     h.get_by_label("▶ Run").click();
     h.step();
     wait_for_run(&mut h, Duration::from_secs(120));
-    let runs = &h.state().scopes.runs;
-    assert_eq!(runs.len(), 1, "status: {:?}", h.state().status);
+    let runs = &h.state().runs();
+    assert_eq!(runs.len(), 1, "status: {:?}", h.state().status());
     let x = runs[0].trace.channel("x").unwrap();
     assert!(
         *x.last().unwrap() > 0.5e-3,
@@ -123,8 +130,11 @@ fn open_reference_model_add_connect_run_undo() {
     assert_eq!(source_of(d, "controller.r").as_deref(), Some("step1.y"));
 }
 
-/// A stand-in for the engine's diagnose: one step and one effect (gain k = 2).
-struct Fake;
+/// A stand-in for the engine's diagnose: one step and one effect (gain k = 2), on
+/// `experiments` experiments.
+struct Fake {
+    experiments: usize,
+}
 
 impl Diagnoser for Fake {
     fn diagnose(
@@ -132,17 +142,19 @@ impl Diagnoser for Fake {
         model: &Diagram,
         exps: &[Experiment],
         _progress: &(dyn Fn(&str) + Sync),
-    ) -> Result<Diagnosis, String> {
-        assert_eq!(exps.len(), 1);
+    ) -> Result<Findings, String> {
+        assert_eq!(exps.len(), self.experiments);
         let mut better = model.clone();
         better.parameters["k"].value = 2.0.into();
-        Ok(Diagnosis {
+        Ok(Findings {
             ladder: vec![("nominal".into(), 0.3), ("k = 2".into(), 0.01)],
-            effects: vec![Effect {
+            proposals: vec![Proposal {
                 label: "gain k = 2".into(),
                 summary: "doubles the gain".into(),
                 diagram: better,
+                candidate: None,
             }],
+            headline: "missing: gain k = 2; the error falls from 30 % to 1 %".into(),
         })
     }
 }
@@ -173,29 +185,30 @@ fn measurement_overlay_fit_and_diagnose_effect() {
     std::fs::write(&csv, text).unwrap();
 
     let mut h = harness(cfg.path());
-    h.state_mut().open_path(&model);
-    h.state_mut().diagnoser = std::sync::Arc::new(Fake);
+    h.state_mut().send(Command::Open(model.clone()));
+    h.state_mut()
+        .set_diagnoser(std::sync::Arc::new(Fake { experiments: 1 }));
     h.run();
 
     // Load the CSV, mapping its column "out" to the outport y.
     h.get_by_label("Measurement").click();
     h.run();
-    type_into(&mut h, "CSV file", &csv.display().to_string());
+    type_into(&mut h, "CSV or suite file", &csv.display().to_string());
     h.get_by_label("Read columns").click();
     h.run();
     pick(&mut h, "out", "y (outport)");
     h.get_by_label("Load measurement").click();
     h.run();
     assert!(
-        h.state().measurement.is_some(),
+        h.state().measurement().is_some(),
         "{:?}",
-        h.state().measure_dialog.error
+        h.state().measurement_error()
     );
 
     h.get_by_label("▶ Run").click();
     h.step();
     wait_for_run(&mut h, Duration::from_secs(60));
-    let fit = h.state().scopes.runs[0]
+    let fit = h.state().runs()[0]
         .fit
         .clone()
         .expect("run on the data is compared");
@@ -209,7 +222,7 @@ fn measurement_overlay_fit_and_diagnose_effect() {
     h.get_by_label("Run diagnosis").click();
     h.step();
     let t0 = Instant::now();
-    while h.state().diagnose.pending.is_some() && t0.elapsed() < Duration::from_secs(30) {
+    while h.state().is_diagnosing() && t0.elapsed() < Duration::from_secs(30) {
         std::thread::sleep(Duration::from_millis(10));
         h.step();
     }
@@ -236,7 +249,7 @@ fn recovery_is_offered_and_bad_files_give_one_line() {
 
     // A session edits a model and autosaves, then "crashes" (never calls on_exit).
     let mut h = harness(cfg.path());
-    h.state_mut().open_path(&model);
+    h.state_mut().send(Command::Open(model.clone()));
     h.state_mut().set_autosave_interval(Duration::ZERO);
     h.run();
     h.get_by_role_and_label(egui::accesskit::Role::Button, "gain")
@@ -280,15 +293,15 @@ fn recovery_is_offered_and_bad_files_give_one_line() {
     assert!(
         h.state().doc().unwrap().diagram.blocks.contains_key("sum1"),
         "{:?}",
-        h.state().status
+        h.state().status()
     );
 
     // A broken file is one line in the status bar, not a panic.
     let bad = dir.path().join("bad.ron");
     std::fs::write(&bad, "Model(blocks: {").unwrap();
-    h.state_mut().open_path(&bad);
+    h.state_mut().send(Command::Open(bad.clone()));
     h.run();
-    let status = h.state().status.clone().unwrap();
+    let status = h.state().status().cloned().unwrap();
     assert!(status.error && status.text.contains("bad.ron") && !status.text.contains('\n'));
 }
 
@@ -342,7 +355,7 @@ fn inline_subsystem_opens_in_place_and_edits_write_back() {
     let model = dir.path().join("nested.ron");
     std::fs::write(&model, NESTED).unwrap();
     let mut h = harness(cfg.path());
-    h.state_mut().open_path(&model);
+    h.state_mut().send(Command::Open(model.clone()));
     h.run();
     assert!(h.state().tab().unwrap().check.is_ok());
 
@@ -371,7 +384,7 @@ fn inline_subsystem_opens_in_place_and_edits_write_back() {
     assert_eq!(root.blocks.len(), 1, "the model's own blocks are unchanged");
 
     // Rename inside the subsystem: its wires follow.
-    h.state_mut().rename_block("g", "amp");
+    h.state_mut().send(rename("g", "amp"));
     h.run();
     let inner = inline_valve(&h);
     assert_eq!(inner.outports[0].from, "amp.y");
@@ -416,14 +429,14 @@ fn subsystem_file_opens_as_its_own_document() {
     let outer = dir.path().join("outer.ron");
     std::fs::write(&outer, outer_text).unwrap();
     let mut h = harness(cfg.path());
-    h.state_mut().open_path(&outer);
+    h.state_mut().send(Command::Open(outer.clone()));
     h.run();
 
     // Open it from the inspector.
     pick(&mut h, "block", "amp (subsystem)");
     h.get_by_label("Open subsystem").click();
     h.run();
-    assert_eq!(h.state().tabs.len(), 2);
+    assert_eq!(h.state().tabs().len(), 2);
     let tab = h.state().tab().unwrap();
     assert_eq!(
         tab.doc.path.as_deref(),
@@ -443,10 +456,10 @@ fn subsystem_file_opens_as_its_own_document() {
     // Back returns to the parent tab; opening again reuses the open tab.
     h.get_by_label("⬅ Back").click();
     h.run();
-    assert_eq!(h.state().active, 0);
-    h.state_mut().open_subsystem("amp");
+    assert_eq!(h.state().active(), 0);
+    h.state_mut().send(Command::OpenSubsystem("amp".into()));
     h.run();
-    assert_eq!((h.state().tabs.len(), h.state().active), (2, 1));
+    assert_eq!((h.state().tabs().len(), h.state().active()), (2, 1));
 }
 
 #[test]
@@ -456,7 +469,7 @@ fn rename_from_the_inspector_with_f2() {
     let model = dir.path().join("gain.ron");
     std::fs::write(&model, GAIN).unwrap();
     let mut h = harness(cfg.path());
-    h.state_mut().open_path(&model);
+    h.state_mut().send(Command::Open(model.clone()));
     h.run();
     pick(&mut h, "block", "g (gain)");
 
@@ -471,14 +484,14 @@ fn rename_from_the_inspector_with_f2() {
     assert_eq!(d.blocks.keys().collect::<Vec<_>>(), ["amp"]);
     assert_eq!(source_of(d, "amp.u").as_deref(), Some("u"));
     assert_eq!(d.outports[0].from, "amp.y");
-    assert_eq!(h.state().inspected.as_deref(), Some("amp"));
+    assert_eq!(h.state().inspected(), Some("amp"));
     assert!(h.state().tab().unwrap().check.is_ok());
 
     // Refused names leave the model alone and say why.
     for (bad, why) in [("u", "inport"), ("", "empty"), ("a.b", "'.'")] {
-        h.state_mut().rename_block("amp", bad);
+        h.state_mut().send(rename("amp", bad));
         h.run();
-        let status = h.state().status.clone().unwrap();
+        let status = h.state().status().cloned().unwrap();
         assert!(
             status.error && status.text.contains(why),
             "{bad:?}: {status:?}"
@@ -502,34 +515,46 @@ fn open_and_save_as_use_the_in_app_dialogs_without_system_ones() {
     std::fs::write(&model, GAIN).unwrap();
     let mut h = harness(cfg.path());
     assert!(
-        !h.state().native_dialogs,
+        !h.state().native_dialogs(),
         "tests cannot drive a system dialog"
     );
     h.run();
     h.get_by_label("Open…").click(); // on the welcome page
     h.run();
-    assert!(h.state().open_dialog.is_some());
     assert!(
         h.query_by_label("Open model").is_some(),
         "the in-app window"
     );
-    h.state_mut().open_dialog = Some(model.display().to_string());
-    h.run();
+    type_into(&mut h, "path", &model.display().to_string());
     h.get_by_label("Open").click();
     h.run();
-    assert_eq!(h.state().tabs.len(), 1);
+    assert_eq!(h.state().tabs().len(), 1);
 
-    // Save as: the in-app dialog proposes the current path.
-    h.get_by_label("File").click();
-    h.run();
-    h.get_by_label("Save as…").click();
-    h.run();
+    // Save as: the in-app dialog proposes the current path; Escape closes it.
+    let save_as = |h: &mut Harness<'_, App>| {
+        h.get_by_label("File").click();
+        h.run();
+        h.get_by_label("Save as…").click();
+        h.run();
+    };
+    save_as(&mut h);
     assert_eq!(
-        h.state().save_dialog.as_deref(),
+        h.get_by_label("path").value().as_deref(),
         Some(model.display().to_string().as_str())
     );
+    h.key_press(Key::Escape);
+    h.run();
+    assert!(
+        h.query_by_label("Save model as").is_none(),
+        "Escape cancels"
+    );
+    save_as(&mut h);
     let copy = dir.path().join("copy.ron");
-    h.state_mut().save_dialog = Some(copy.display().to_string());
+    h.get_by_label("path").focus();
+    h.key_press_modifiers(Modifiers::COMMAND, Key::A);
+    h.run();
+    h.get_by_label("path")
+        .type_text(&copy.display().to_string());
     h.run();
     h.get_by_label("Save").click();
     h.run();
@@ -547,7 +572,7 @@ fn a_block_drags_by_its_title_as_one_undo_step() {
     let model = dir.path().join("nested.ron");
     std::fs::write(&model, NESTED).unwrap();
     let mut h = harness(cfg.path());
-    h.state_mut().open_path(&model);
+    h.state_mut().send(Command::Open(model.clone()));
     h.run();
     let key = servoscope_editor::canvas::Key {
         tab: h.state().tab().unwrap().id,
@@ -578,4 +603,449 @@ fn a_block_drags_by_its_title_as_one_undo_step() {
         h.state().doc().unwrap().diagram.layout["valve"],
         (200.0, 100.0)
     );
+}
+
+/// Where a node's title is on the screen (nodes live in the zoomed canvas layer).
+fn node_at(h: &Harness<'_, App>, title: &str) -> egui::Pos2 {
+    let key = servoscope_editor::canvas::Key {
+        tab: h.state().tab().unwrap().id,
+        view: h.state().tab().unwrap().view.clone(),
+        ..Default::default()
+    };
+    let zoom = h.ctx.layer_transform_to_global(key.layer()).unwrap();
+    zoom * h.get_by_label(title).rect().center()
+}
+
+/// A mouse click at `pos` with `modifiers` held.
+fn click_at(h: &mut Harness<'_, App>, pos: egui::Pos2, modifiers: Modifiers) {
+    h.event(egui::Event::ModifiersChanged(modifiers));
+    h.event(egui::Event::PointerMoved(pos));
+    h.step();
+    for pressed in [true, false] {
+        h.event(egui::Event::PointerButton {
+            pos,
+            button: egui::PointerButton::Primary,
+            pressed,
+            modifiers,
+        });
+        h.step();
+    }
+    h.event(egui::Event::ModifiersChanged(Modifiers::NONE));
+    h.run();
+}
+
+#[test]
+fn a_model_built_from_scratch_runs_saves_and_checks() {
+    let cfg = tempfile::tempdir().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let mut h = harness(cfg.path());
+    h.run();
+    h.get_by_label("New model").click();
+    h.run();
+
+    // step -> first-order lag -> outport, all from the palette.
+    for kind in ["step", "first_order_lag", "outport"] {
+        h.get_by_role_and_label(egui::accesskit::Role::Button, kind)
+            .click();
+        h.run();
+    }
+    let d = &h.state().doc().unwrap().diagram;
+    assert_eq!(
+        d.blocks.keys().collect::<Vec<_>>(),
+        ["step1", "first_order_lag1"]
+    );
+    assert_eq!(d.outports.len(), 1, "the palette's outport is an outport");
+    pick(&mut h, "block", "first_order_lag1 (first_order_lag)");
+    type_into(&mut h, "tau", "0.25");
+    pick(&mut h, "u (signal)", "step1.y");
+    pick(&mut h, "block", "(model)");
+    pick(&mut h, "outport out1", "first_order_lag1.y");
+    assert!(
+        h.state().tab().unwrap().check.is_ok(),
+        "{:?}",
+        h.state().tab().unwrap().check
+    );
+
+    // Run: the trace is the lag's step response.
+    h.key_press(Key::F5);
+    h.run();
+    wait_for_run(&mut h, Duration::from_secs(60));
+    let run = &h.state().runs()[0];
+    let y = run.trace.channel("out1").expect("the outport is plotted");
+    let t_end = *run.trace.time.last().unwrap();
+    let exact = 1.0 - (-t_end / 0.25f64).exp();
+    assert!((y.last().unwrap() - exact).abs() < 1e-4, "{y:?}");
+    assert!(h.query_by_label_contains("out1").is_some());
+
+    // Save (no file yet: the in-app prompt asks where), then check it as the CLI would.
+    let file = dir.path().join("lag.ron");
+    h.key_press_modifiers(Modifiers::COMMAND, Key::S);
+    h.run();
+    type_into(&mut h, "path", &file.display().to_string());
+    h.get_by_label("Save").click();
+    h.run();
+    assert!(!h.state().doc().unwrap().dirty, "{:?}", h.state().status());
+    let saved = servoscope_engine::load::load_diagram(&file).unwrap();
+    let reg = servoscope_blocks::registry();
+    let source = servoscope_engine::compile::Source::default();
+    let scope = servoscope_engine::expr::Scope::new();
+    servoscope_engine::compile::compile(&saved, &reg, &source, &scope).expect("compiles");
+    let req = servoscope_editor::runner::RunRequest {
+        label: "cli".into(),
+        diagram: saved,
+        path: Some(file),
+        saved: true,
+        table: None,
+        overrides: Default::default(),
+        no_data: Default::default(),
+        probes: Vec::new(),
+    };
+    let trace = servoscope_editor::runner::run_blocking(&req, &reg).unwrap();
+    assert_eq!(
+        trace.names,
+        ["out1"],
+        "a run of the file writes the outport"
+    );
+}
+
+#[test]
+fn a_pin_is_probed_from_its_menu_and_the_probe_is_saved() {
+    let cfg = tempfile::tempdir().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("nested.ron");
+    std::fs::write(&model, NESTED).unwrap();
+    let mut h = harness(cfg.path());
+    h.state_mut().send(Command::Open(model.clone()));
+    h.run();
+    // The subsystem's output pin "y": right-click its label, Probe.
+    let y = h
+        .query_all_by_label("y")
+        .map(|n| n.rect())
+        .min_by(|a, b| a.left().total_cmp(&b.left()))
+        .unwrap();
+    let key = servoscope_editor::canvas::Key {
+        tab: h.state().tab().unwrap().id,
+        ..Default::default()
+    };
+    let zoom = h.ctx.layer_transform_to_global(key.layer()).unwrap();
+    let at = zoom * y.center();
+    h.event(egui::Event::PointerMoved(at));
+    h.step();
+    for pressed in [true, false] {
+        h.event(egui::Event::PointerButton {
+            pos: at,
+            button: egui::PointerButton::Secondary,
+            pressed,
+            modifiers: Modifiers::NONE,
+        });
+        h.step();
+    }
+    h.run();
+    h.get_by_label("Probe valve.y").click();
+    h.run();
+    let d = &h.state().doc().unwrap().diagram;
+    let probe = d.outports.iter().find(|o| o.name == "valve_y");
+    assert_eq!(probe.map(|o| o.from.as_str()), Some("valve.y"));
+    h.key_press_modifiers(Modifiers::COMMAND, Key::S);
+    h.run();
+    let saved = servoscope_engine::load::load_diagram(&model).unwrap();
+    assert!(saved.outports.iter().any(|o| o.name == "valve_y"));
+}
+
+/// Three gains in a row.
+const GAINS: &str = r#"Model(
+    blocks: {"a": (kind: "gain"), "b": (kind: "gain"), "c": (kind: "gain")},
+    wires: [(from: "a.y", to: ["b.u"]), (from: "b.y", to: ["c.u"])],
+    layout: {"a": (0.0, 0.0), "b": (200.0, 0.0), "c": (400.0, 0.0)},
+)
+"#;
+
+fn blocks(h: &Harness<'_, App>) -> Vec<String> {
+    let d = &h.state().doc().unwrap().diagram;
+    d.blocks.keys().cloned().collect()
+}
+
+#[test]
+fn click_selects_delete_removes_only_the_chosen_and_paste_works() {
+    let cfg = tempfile::tempdir().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("gains.ron");
+    std::fs::write(&model, GAINS).unwrap();
+    let mut h = harness(cfg.path());
+    h.state_mut().send(Command::Open(model.clone()));
+    h.run();
+
+    // A plain click selects one block; Shift+ and Ctrl+click add to the selection.
+    let b = node_at(&h, "b");
+    click_at(&mut h, b, Modifiers::NONE);
+    assert_eq!(h.state().selected(), ["b"]);
+    assert_eq!(h.state().inspected(), Some("b"));
+    let c = node_at(&h, "c");
+    click_at(&mut h, c, Modifiers::SHIFT);
+    let a = node_at(&h, "a");
+    click_at(&mut h, a, Modifiers::COMMAND);
+    let mut sel = h.state().selected().to_vec();
+    sel.sort();
+    assert_eq!(sel, ["a", "b", "c"]);
+    click_at(&mut h, a, Modifiers::NONE);
+    assert_eq!(h.state().selected(), ["a"]);
+
+    // Delete removes it, and nothing else is selected afterwards: a second Delete
+    // deletes nothing.
+    h.key_press(Key::Delete);
+    h.run();
+    assert_eq!(blocks(&h), ["b", "c"]);
+    assert!(
+        h.state().selected().is_empty(),
+        "{:?}",
+        h.state().selected()
+    );
+    h.key_press(Key::Delete);
+    h.run();
+    assert_eq!(blocks(&h), ["b", "c"]);
+
+    // Copy and paste with the keys: the editor keeps its own clipboard.
+    let b = node_at(&h, "b");
+    click_at(&mut h, b, Modifiers::NONE);
+    h.key_press_modifiers(Modifiers::COMMAND, Key::C);
+    h.run();
+    h.key_press_modifiers(Modifiers::COMMAND, Key::V);
+    h.run();
+    assert_eq!(blocks(&h), ["b", "c", "b1"]);
+
+    // Cut takes the selection away; Edit › Paste brings it back.
+    let c = node_at(&h, "c");
+    click_at(&mut h, c, Modifiers::NONE);
+    h.key_press_modifiers(Modifiers::COMMAND, Key::X);
+    h.run();
+    assert_eq!(blocks(&h), ["b", "b1"]);
+    h.get_by_label("Edit").click();
+    h.run();
+    h.get_by_label("Paste").click();
+    h.run();
+    assert_eq!(blocks(&h), ["b", "b1", "c"]);
+
+    // Each tab keeps its own selection: a new one has none (Delete there deletes
+    // nothing anywhere), and coming back shows the block chosen there.
+    let b = node_at(&h, "b");
+    click_at(&mut h, b, Modifiers::NONE);
+    h.get_by_label("File").click();
+    h.run();
+    h.get_by_label("New").click();
+    h.run();
+    assert!(h.state().selected().is_empty());
+    assert_eq!(h.state().inspected(), None);
+    h.key_press(Key::Delete);
+    h.run();
+    h.get_by_label("gains.ron *").click();
+    h.run();
+    assert_eq!(h.state().selected(), ["b"]);
+    assert_eq!(blocks(&h), ["b", "b1", "c"]);
+}
+
+#[test]
+fn closing_with_unsaved_changes_asks_save_discard_or_cancel() {
+    let cfg = tempfile::tempdir().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("gain.ron");
+    std::fs::write(&model, GAIN).unwrap();
+    let mut h = harness(cfg.path());
+    h.state_mut().send(Command::Open(model.clone()));
+    h.run();
+    h.get_by_role_and_label(egui::accesskit::Role::Button, "sum")
+        .click();
+    h.run();
+
+    // Closing the tab asks; Escape and Cancel keep it open.
+    h.get_by_label("x").click();
+    h.run();
+    assert!(h.query_by_label_contains("unsaved changes").is_some());
+    h.key_press(Key::Escape);
+    h.run();
+    assert!(!h.state().is_asking_to_save());
+    assert_eq!(h.state().tabs().len(), 1);
+    h.get_by_label("x").click();
+    h.run();
+    h.get_by_label("Cancel").click();
+    h.run();
+    assert_eq!(h.state().tabs().len(), 1);
+
+    // Discard closes it and leaves the file alone.
+    h.get_by_label("x").click();
+    h.run();
+    h.get_by_label("Discard").click();
+    h.run();
+    assert!(h.state().tabs().is_empty());
+    assert_eq!(std::fs::read_to_string(&model).unwrap(), GAIN);
+
+    // Closing the window asks too; Save writes the file, then the window may close.
+    h.state_mut().send(Command::Open(model.clone()));
+    h.run();
+    h.get_by_role_and_label(egui::accesskit::Role::Button, "sum")
+        .click();
+    h.run();
+    h.input_mut()
+        .viewports
+        .entry(egui::ViewportId::ROOT)
+        .or_default()
+        .events
+        .push(egui::ViewportEvent::Close);
+    h.step();
+    h.run();
+    assert!(h.state().is_asking_to_save());
+    assert!(!h.state().may_close());
+    h.get_by_label("Save").click();
+    h.run();
+    assert!(h.state().may_close());
+    let saved = servoscope_engine::load::load_diagram(&model).unwrap();
+    assert!(saved.blocks.contains_key("sum1"));
+}
+
+#[test]
+fn recovery_holds_the_latest_state_within_seconds() {
+    let cfg = tempfile::tempdir().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("gain.ron");
+    std::fs::write(&model, GAIN).unwrap();
+    let mut h = harness(cfg.path());
+    h.state_mut().send(Command::Open(model.clone()));
+    h.run();
+    h.get_by_role_and_label(egui::accesskit::Role::Button, "sum")
+        .click();
+    h.run();
+    h.get_by_role_and_label(egui::accesskit::Role::Button, "gain")
+        .click();
+    h.run();
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    h.run();
+    // A few seconds of work, then a crash (no on_exit).
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_millis(2500) {
+        std::thread::sleep(Duration::from_millis(50));
+        h.step();
+    }
+    drop(h);
+
+    let mut h = harness(cfg.path());
+    h.run();
+    assert!(h.query_by_label_contains("unsaved changes").is_some());
+    assert!(h.query_by_label_contains("did not close cleanly").is_none());
+    h.get_by_label("Recover").click();
+    h.run();
+    assert_eq!(
+        blocks(&h),
+        ["g", "sum1"],
+        "the state at the crash, undo included"
+    );
+}
+
+#[test]
+fn a_six_experiment_suite_is_run_each_and_diagnosed() {
+    let cfg = tempfile::tempdir().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("gain.ron");
+    std::fs::write(&model, GAIN).unwrap();
+    // Six bench runs of a gain of 2 at different input slopes.
+    let mut suite = String::from("(experiments: [\n");
+    for k in 1..=6 {
+        let rows: String = (0..=50)
+            .map(|i| {
+                let t = i as f64 * 0.02;
+                format!("{t},{},{}\n", k as f64 * t, 2.0 * k as f64 * t)
+            })
+            .collect();
+        std::fs::write(
+            dir.path().join(format!("run{k}.csv")),
+            format!("time,u,out\n{rows}"),
+        )
+        .unwrap();
+        suite += &format!("    (name: \"slope {k}\", file: \"run{k}.csv\", maps: [\"y=out\"]),\n");
+    }
+    suite += "])\n";
+    let suite_file = dir.path().join("suite.ron");
+    std::fs::write(&suite_file, suite).unwrap();
+
+    let mut h = harness(cfg.path());
+    h.state_mut().send(Command::Open(model.clone()));
+    h.state_mut()
+        .set_diagnoser(std::sync::Arc::new(Fake { experiments: 6 }));
+    h.run();
+    h.get_by_label("Measurement").click();
+    h.run();
+    type_into(
+        &mut h,
+        "CSV or suite file",
+        &suite_file.display().to_string(),
+    );
+    h.get_by_label("Load suite").click();
+    h.run();
+    assert_eq!(
+        h.state().measurements().len(),
+        6,
+        "{:?}",
+        h.state().measurement_error()
+    );
+
+    // Run each: every experiment gets its error (k = 1 misses them by half).
+    h.get_by_label("Run each experiment").click();
+    h.run();
+    let t0 = Instant::now();
+    while h
+        .state()
+        .measurements()
+        .iter()
+        .any(|m| m.last_error.is_none())
+    {
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "runs did not finish"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+        h.step();
+    }
+    h.run();
+    let before: Vec<f64> = h
+        .state()
+        .measurements()
+        .iter()
+        .map(|m| m.last_error.unwrap())
+        .collect();
+    assert!(before.iter().all(|e| *e > 0.1), "{before:?}");
+    assert!(
+        h.query_by_label("not run").is_none(),
+        "an error per experiment"
+    );
+
+    // Diagnose: the verdict heads the page, the ladder shows its values.
+    h.get_by_label("Diagnose").click();
+    h.run();
+    h.get_by_label("Run diagnosis").click();
+    h.step();
+    let t0 = Instant::now();
+    while h.state().is_diagnosing() && t0.elapsed() < Duration::from_secs(30) {
+        std::thread::sleep(Duration::from_millis(10));
+        h.step();
+    }
+    h.run();
+    assert!(h.query_by_label_contains("missing: gain k = 2").is_some());
+    assert!(
+        h.query_by_label("30.000 %").is_some(),
+        "the ladder's first value"
+    );
+    assert!(
+        h.query_by_label("1.000 %").is_some(),
+        "the ladder's last value"
+    );
+
+    // Apply: the model changes and runs again on the chosen experiment; its error falls.
+    h.get_by_label("apply effect").click();
+    h.run();
+    wait_for_run(&mut h, Duration::from_secs(60));
+    let after = h.state().measurement().unwrap().last_error.unwrap();
+    assert!(
+        after < 1e-6 && after < before[0],
+        "{after} after, {before:?} before"
+    );
+    let fit = h.state().runs().last().unwrap().fit.clone().unwrap();
+    assert!(fit.error() < 1e-6);
 }
