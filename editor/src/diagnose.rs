@@ -4,10 +4,14 @@
 
 use egui::Ui;
 use egui_plot::{Bar, BarChart, Plot};
+use servoscope_analysis::apply::{calibrated_version, candidate_version};
 use servoscope_analysis::experiment::{data_key, Experiment};
+use servoscope_analysis::regions::RegionPolicy;
+use servoscope_analysis::report::{diagnosis_report, write_report, Report};
 use servoscope_analysis::{self as analysis, DiagnoseOptions};
 use servoscope_engine::diagram::Diagram;
 use servoscope_engine::Model;
+use std::path::{Path, PathBuf};
 use std::sync::mpsc::{channel, Receiver, TryRecvError};
 use std::sync::{Arc, Mutex};
 
@@ -30,6 +34,10 @@ pub struct Findings {
     pub proposals: Vec<Proposal>,
     /// The verdict in one line (see [`headline`]).
     pub headline: String,
+    /// Where the calibrated model fails, in words.
+    pub regions: Vec<String>,
+    /// The diagnosis report the command line writes, to write on request.
+    pub report: Option<Report>,
 }
 
 /// The hook the diagnosis fills; runs on a worker thread.
@@ -67,7 +75,24 @@ impl Diagnoser for Engine {
             progress,
         )
         .map_err(|e| e.to_string())?;
-        Ok(from_engine(&d, &data_key(experiments)))
+        let data = data_key(experiments);
+        let title = match model.name.as_str() {
+            "" => "Diagnosis".to_string(),
+            name => format!("Diagnosis of {name}"),
+        };
+        let report = diagnosis_report(
+            &title,
+            &d,
+            experiments,
+            &model.inport_names(),
+            &model.ladder(&data),
+            &RegionPolicy::default(),
+        );
+        Ok(Findings {
+            regions: report.regions.iter().map(|r| r.text.clone()).collect(),
+            report: Some(report),
+            ..from_engine(&d, &data)
+        })
     }
 }
 
@@ -80,16 +105,10 @@ pub fn from_engine(d: &analysis::Diagnosis, data: &str) -> Findings {
         .into_iter()
         .map(|(label, percent)| (label, percent / 100.0))
         .collect();
-    let baseline = ("baseline", 100.0 * d.baseline.error);
-    let versioned = |diagram: &Diagram, label: &str, error: f64| {
-        let mut diagram = diagram.clone();
-        diagram.record_version(data, baseline, (label, 100.0 * error));
-        diagram
-    };
     let mut proposals = vec![Proposal {
         label: "calibrated parameters".into(),
         summary: format!("error {:.3} %", 100.0 * d.calibrated.error),
-        diagram: versioned(&d.calibrated_diagram, "calibrated", d.calibrated.error),
+        diagram: calibrated_version(d, data),
         candidate: None,
     }];
     proposals.extend(d.candidates.iter().take(5).map(|c| Proposal {
@@ -100,11 +119,7 @@ pub fn from_engine(d: &analysis::Diagnosis, data: &str) -> Findings {
             if c.significant { " (significant)" } else { "" }
         ),
         summary: format!("error {:.3} %; {}", 100.0 * c.error, c.evidence),
-        diagram: versioned(
-            &c.diagram,
-            &format!("+{} on {}", c.effect, c.block),
-            c.error,
-        ),
+        diagram: candidate_version(d, c, data),
         candidate: Some(c.clone()),
     }));
     let headline = headline(d);
@@ -112,6 +127,8 @@ pub fn from_engine(d: &analysis::Diagnosis, data: &str) -> Findings {
         ladder,
         proposals,
         headline,
+        regions: Vec::new(),
+        report: None,
     }
 }
 
@@ -126,6 +143,10 @@ pub struct Pending {
 pub struct DiagnosePanel {
     pub result: Option<Result<Findings, String>>,
     pub pending: Option<Pending>,
+    /// The folder the report goes to, as typed.
+    pub report_dir: String,
+    /// The last report written (its index page) or why not.
+    pub report_written: Option<Result<PathBuf, String>>,
 }
 
 /// What the user asked for.
@@ -159,6 +180,7 @@ impl DiagnosePanel {
         });
         self.pending = Some(Pending { rx, status });
         self.result = None;
+        self.report_written = None;
     }
 
     /// Takes the result when the worker is done.
@@ -206,9 +228,50 @@ impl DiagnosePanel {
                 if let Some(p) = proposals_table(ui, &d.proposals) {
                     req = Some(Request::Apply(Box::new(p.diagram.clone())));
                 }
+                if !d.regions.is_empty() {
+                    ui.separator();
+                    ui.label("Where the calibrated model fails:");
+                    for r in &d.regions {
+                        ui.small(format!("• {r}"));
+                    }
+                }
+                if let Some(report) = &d.report {
+                    ui.separator();
+                    report_row(ui, report, &mut self.report_dir, &mut self.report_written);
+                }
             }
         }
         req
+    }
+}
+
+/// The report's folder (`dir`, as typed) and the button that writes `report` there;
+/// `written` keeps the outcome.
+fn report_row(
+    ui: &mut Ui,
+    report: &Report,
+    dir: &mut String,
+    written: &mut Option<Result<PathBuf, String>>,
+) {
+    ui.horizontal(|ui| {
+        ui.label("Report folder");
+        ui.text_edit_singleline(dir);
+        let folder = dir.trim();
+        if ui
+            .add_enabled(!folder.is_empty(), egui::Button::new("Write report"))
+            .clicked()
+        {
+            *written = Some(write_report(Path::new(folder), report).map_err(|e| e.to_string()));
+        }
+    });
+    match written {
+        Some(Ok(index)) => {
+            ui.small(format!("report: {}", index.display()));
+        }
+        Some(Err(e)) => {
+            ui.colored_label(egui::Color32::from_rgb(255, 90, 90), e.as_str());
+        }
+        None => {}
     }
 }
 
@@ -328,8 +391,9 @@ mod tests {
     use servoscope_engine::diagram::ParamValue;
     use servoscope_engine::load::parse_diagram;
 
-    #[test]
-    fn engine_diagnosis_calibrates_and_offers_the_calibrated_model() {
+    /// A gain model (k = 1, to fit between 0.5 and 3) and a record of y = 2 u with a little
+    /// noise; the folder holds the record's file.
+    fn gain_case() -> (Diagram, tempfile::TempDir, Experiment) {
         let model = parse_diagram(
             r#"Model(
                 parameters: {"k": (value: 1.0, bounds: (0.5, 3.0))},
@@ -353,6 +417,12 @@ mod tests {
         std::fs::write(&csv, format!("time,u,out\n{rows}")).unwrap();
         let map: ColumnMap = "y=out".parse().unwrap();
         let exp = Experiment::from_file(&csv, &[map]).unwrap();
+        (model, dir, exp)
+    }
+
+    #[test]
+    fn engine_diagnosis_calibrates_and_offers_the_calibrated_model() {
+        let (model, _dir, exp) = gain_case();
         let d = Engine
             .diagnose(&model, std::slice::from_ref(&exp), &|_| {})
             .unwrap();
@@ -382,5 +452,29 @@ mod tests {
             "{labels:?}"
         );
         assert!((again.ladder[0].1 - d.ladder[0].1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn engine_findings_carry_the_report_the_command_line_writes() {
+        let (model, _dir, exp) = gain_case();
+        let f = Engine
+            .diagnose(&model, std::slice::from_ref(&exp), &|_| {})
+            .unwrap();
+        let report = f.report.expect("the engine's findings have a report");
+        let steps: Vec<&str> = report.ladders[0]
+            .steps
+            .iter()
+            .map(|(l, _)| l.as_str())
+            .collect();
+        assert_eq!(steps[..2], ["baseline", "calibrated"], "{steps:?}");
+        for ((label, percent), (shown, error)) in report.ladders[0].steps.iter().zip(&f.ladder) {
+            assert_eq!(label, shown);
+            assert!((percent / 100.0 - error).abs() < 1e-12);
+        }
+        assert_eq!(f.regions.len(), report.regions.len());
+        let out = tempfile::tempdir().unwrap();
+        let index = write_report(out.path(), &report).unwrap();
+        let page = std::fs::read_to_string(index).unwrap();
+        assert!(page.contains("Verdict"), "{page}");
     }
 }

@@ -155,6 +155,7 @@ impl Diagnoser for Fake {
                 candidate: None,
             }],
             headline: "missing: gain k = 2; the error falls from 30 % to 1 %".into(),
+            ..Findings::default()
         })
     }
 }
