@@ -49,17 +49,19 @@ pub fn find_library() -> Result<PathBuf> {
     let exe = std::env::current_exe()
         .map_err(|e| Error::Usage(format!("cannot locate the servoscope executable: {e}")))?;
     let dir = exe.parent().unwrap_or(Path::new("."));
-    let p = dir.join(LIBRARY_FILE);
-    if p.is_file() {
-        Ok(p)
-    } else {
-        Err(Error::Usage(format!(
-            "the FMU runtime library {LIBRARY_FILE} is not next to {}: build it with \
-             `cargo build --release -p servoscope-fmu` (same profile as servoscope), \
-             or set {LIBRARY_ENV} to its path",
-            exe.display()
-        )))
-    }
+    // Next to the executable as installed, or in `deps/` where cargo leaves the library
+    // it built as the executable's dependency.
+    [dir.join(LIBRARY_FILE), dir.join("deps").join(LIBRARY_FILE)]
+        .into_iter()
+        .find(|p| p.is_file())
+        .ok_or_else(|| {
+            Error::Usage(format!(
+                "the FMU runtime library {LIBRARY_FILE} is not next to {}: build it with \
+                 `cargo build --release -p servoscope-fmu` (same profile as servoscope), \
+                 or set {LIBRARY_ENV} to its path",
+                exe.display()
+            ))
+        })
 }
 
 /// The description and shipped text of an FMU of `model`.
