@@ -91,7 +91,7 @@ impl Scopes {
             if ui.selectable_label(held, "hold their defaults").clicked() {
                 self.no_data = NoData::Defaults;
             }
-            if ui.selectable_label(!held, "step").clicked() && held {
+            if ui.selectable_label(!held, "step them").clicked() && held {
                 self.no_data = step;
             }
             if let NoData::Step { by, at } = &mut self.no_data {

@@ -103,7 +103,7 @@ fn open_reference_model_add_connect_run_undo() {
     );
 
     // Run and see the piston follow.
-    h.get_by_label("▶ Run").click();
+    h.get_by_label_contains("▶ Run").click();
     h.step();
     wait_for_run(&mut h, Duration::from_secs(120));
     let runs = &h.state().runs();
@@ -206,7 +206,7 @@ fn measurement_overlay_fit_and_diagnose_effect() {
         h.state().measurement_error()
     );
 
-    h.get_by_label("▶ Run").click();
+    h.get_by_label_contains("▶ Run").click();
     h.step();
     wait_for_run(&mut h, Duration::from_secs(60));
     let fit = h.state().runs()[0]
@@ -535,7 +535,7 @@ fn open_and_save_as_use_the_in_app_dialogs_without_system_ones() {
     let save_as = |h: &mut Harness<'_, App>| {
         h.get_by_label("File").click();
         h.run();
-        h.get_by_label("Save as…").click();
+        h.get_by_label_contains("Save as…").click();
         h.run();
     };
     save_as(&mut h);
@@ -646,6 +646,9 @@ fn a_model_built_from_scratch_runs_saves_and_checks() {
 
     // step -> first-order lag -> outport, all from the palette.
     for kind in ["step", "first_order_lag", "outport"] {
+        let entry = || h.get_by_role_and_label(egui::accesskit::Role::Button, kind);
+        entry().scroll_to_me();
+        h.run();
         h.get_by_role_and_label(egui::accesskit::Role::Button, kind)
             .click();
         h.run();
@@ -676,7 +679,7 @@ fn a_model_built_from_scratch_runs_saves_and_checks() {
     let t_end = *run.trace.time.last().unwrap();
     let exact = 1.0 - (-t_end / 0.25f64).exp();
     assert!((y.last().unwrap() - exact).abs() < 1e-4, "{y:?}");
-    assert!(h.query_by_label_contains("out1").is_some());
+    assert!(h.query_all_by_label_contains("out1").next().is_some());
 
     // Save (no file yet: the in-app prompt asks where), then check it as the CLI would.
     let file = dir.path().join("lag.ron");
@@ -714,10 +717,13 @@ fn a_pin_is_probed_from_its_menu_and_the_probe_is_saved() {
     let cfg = tempfile::tempdir().unwrap();
     let dir = tempfile::tempdir().unwrap();
     let model = dir.path().join("nested.ron");
-    std::fs::write(&model, NESTED).unwrap();
+    // The nested model without its outport: nothing records valve.y yet.
+    let unrecorded = NESTED.replacen(r#"outports: [(name: "y", from: "valve.y")],"#, "", 1);
+    std::fs::write(&model, unrecorded).unwrap();
     let mut h = harness(cfg.path());
     h.state_mut().send(Command::Open(model.clone()));
     h.run();
+    assert!(h.state().doc().unwrap().diagram.outports.is_empty());
     // The subsystem's output pin "y": right-click its label, Probe.
     let y = h
         .query_all_by_label("y")
@@ -746,7 +752,12 @@ fn a_pin_is_probed_from_its_menu_and_the_probe_is_saved() {
     h.run();
     let d = &h.state().doc().unwrap().diagram;
     let probe = d.outports.iter().find(|o| o.name == "valve_y");
-    assert_eq!(probe.map(|o| o.from.as_str()), Some("valve.y"));
+    assert_eq!(
+        probe.map(|o| o.from.as_str()),
+        Some("valve.y"),
+        "{:?}",
+        d.outports
+    );
     h.key_press_modifiers(Modifiers::COMMAND, Key::S);
     h.run();
     let saved = servoscope_engine::load::load_diagram(&model).unwrap();
@@ -822,7 +833,7 @@ fn click_selects_delete_removes_only_the_chosen_and_paste_works() {
     assert_eq!(blocks(&h), ["b", "b1"]);
     h.get_by_label("Edit").click();
     h.run();
-    h.get_by_label("Paste").click();
+    h.get_by_label_contains("Paste").click();
     h.run();
     assert_eq!(blocks(&h), ["b", "b1", "c"]);
 
@@ -832,7 +843,7 @@ fn click_selects_delete_removes_only_the_chosen_and_paste_works() {
     click_at(&mut h, b, Modifiers::NONE);
     h.get_by_label("File").click();
     h.run();
-    h.get_by_label("New").click();
+    h.get_by_label("New Ctrl+N").click();
     h.run();
     assert!(h.state().selected().is_empty());
     assert_eq!(h.state().inspected(), None);
