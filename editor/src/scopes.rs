@@ -248,14 +248,14 @@ impl Scopes {
     /// latest one ends.
     fn span(&self, ch: &str) -> (f64, f64, f64) {
         let shown = self.runs.iter().filter(|r| r.visible);
-        let values = shown.filter_map(|r| r.trace.channel(ch));
+        let mut values = shown.filter_map(|r| r.trace.channel(ch));
         let (lo, hi) = values
             .clone()
             .flatten()
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
                 (lo.min(v), hi.max(v))
             });
-        let last = values.last().and_then(|v| v.last().copied());
+        let last = values.next_back().and_then(|v| v.last().copied());
         if lo.is_finite() && hi.is_finite() {
             (lo, hi, last.unwrap_or(hi))
         } else {
