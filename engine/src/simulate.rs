@@ -636,10 +636,13 @@ impl<'a> Driver<'a> {
         Ok(t_event)
     }
 
-    /// Records the output times inside the step up to `until` from the segment.
+    /// Records the output times inside the step before `until` from the segment. A time
+    /// at `until` itself is left to [`Driver::record_due_outputs`], after the sample hits
+    /// and events there, as every solver and co-simulation records it.
     fn record_interpolated(&mut self, until: f64) -> Result<(), Error> {
+        let before = until - 1e-12 * until.abs().max(1.0);
         while self.oi < self.out_times.len()
-            && self.out_times[self.oi] <= until
+            && self.out_times[self.oi] < before
             && self.out_times[self.oi] > self.seg.t0
         {
             let to = self.out_times[self.oi];

@@ -11,16 +11,25 @@ fn model(name: &str) -> Model {
     Model::load(&root.join("models").join(name)).unwrap()
 }
 
-/// Runs `model` both ways with inport 0 stepped to `value` at t = 0 (other inports at
-/// their defaults), sampling every `step` until `t_end`; returns the largest difference
-/// of each outport relative to its peak.
-fn both_ways(model: &Model, value: f64, step: f64, t_end: f64) -> Vec<(String, f64)> {
+/// Runs `model` with `params` (SI) both ways with inport 0 stepped to `value` at t = 0
+/// (other inports at their defaults), sampling every `step` until `t_end`; returns the
+/// largest difference of each outport relative to its peak.
+fn both_ways(
+    model: &Model,
+    params: &Scope,
+    value: f64,
+    step: f64,
+    t_end: f64,
+) -> Vec<(String, f64)> {
     let registry = servoscope_blocks::registry();
     let mut sim = model.diagram.simulation.clone();
+    // Tolerances far below the match asked, so that the two step sequences (one
+    // stopping at every communication point) agree to it.
     sim.rtol = 1e-9;
+    sim.atol = 1e-9;
     sim.output_dt = step;
 
-    let mut whole = model.compile(&registry, &Scope::new()).unwrap();
+    let mut whole = model.compile(&registry, params).unwrap();
     let mut inputs = Inputs::none(&whole);
     inputs.series[0] = Some(Series::new(vec![0.0, t_end], vec![value, value]));
     let spec = RunSpec {
@@ -30,7 +39,7 @@ fn both_ways(model: &Model, value: f64, step: f64, t_end: f64) -> Vec<(String, f
     };
     let trace = simulate(&mut whole, &sim, &mut inputs, &spec, &mut |_| true).unwrap();
 
-    let compiled = model.compile(&registry, &Scope::new()).unwrap();
+    let compiled = model.compile(&registry, params).unwrap();
     let mut co = CoSimulation::new(compiled, &sim, 0.0).unwrap();
     co.set_input(0, value);
     co.start().unwrap();
@@ -64,22 +73,19 @@ fn both_ways(model: &Model, value: f64, step: f64, t_end: f64) -> Vec<(String, f
 #[test]
 fn stepping_the_ddv_actuator_matches_one_run() {
     // A 60 mm command drives the piston into its 50 mm end stop: events inside steps.
-    let errors = both_ways(&model("ddv_actuator.ron"), 0.06, 1e-3, 0.4);
+    let errors = both_ways(&model("ddv_actuator.ron"), &Scope::new(), 0.06, 1e-3, 0.4);
     for (name, err) in errors {
         assert!(err < 1e-6, "{name}: {err:.2e}");
     }
 }
 
 #[test]
-#[ignore = "open: the EHA's encoder position differs by 3.5e-3 of its peak between the two ways; \
-            to be explained before the discrete path is trusted"]
 fn stepping_keeps_the_sample_times_of_discrete_controllers() {
     let model = model("eha_pump.ron");
-    // Communication points (0.25 ms) fall between the 1 ms control samples.
-    let errors = both_ways(&model, 0.01, 2.5e-4, 0.3);
-    for (name, err) in errors {
-        assert!(err < 1e-6, "{name}: {err:.2e}");
-    }
+    // Communication points (0.25 ms) fall between and on the 1 ms control samples; the
+    // controller's output at a sample time is the one after its update, both ways.
+    let errors = both_ways(&model, &Scope::new(), 0.01, 2.5e-4, 0.3);
+    assert!(errors.iter().all(|(_, err)| *err < 1e-6), "{errors:?}");
 }
 
 #[test]
