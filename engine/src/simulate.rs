@@ -513,14 +513,17 @@ impl<'a> Driver<'a> {
         Ok(())
     }
 
-    /// Records the outputs due at the current time.
+    /// Records the outputs due at the current time, evaluated at their own time (an
+    /// event located by bisection may end a hair before it: a step source at that time
+    /// then reads its new value, as a fixed-step run and co-simulation read it).
     fn record_due_outputs(&mut self) -> Result<(), Error> {
         let t = self.t;
         while self.oi < self.out_times.len()
             && self.out_times[self.oi] <= t + 1e-12 * t.abs().max(1.0)
         {
-            self.sys.outputs_at(t, &self.x)?;
-            self.record(self.out_times[self.oi]);
+            let at = self.out_times[self.oi];
+            self.sys.outputs_at(at, &self.x)?;
+            self.record(at);
         }
         Ok(())
     }
