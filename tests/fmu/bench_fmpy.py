@@ -1,6 +1,8 @@
 """Time of one doStep series: the reference actuator's FMU run from FMPy against
 `servoscope run` of the same model and input (1.1 s sweep sampled every 1 ms, the
-model's own tolerance), best of five each. Prints the figures BENCHMARKS.md records.
+model's own tolerance), best of five each: FMPy's defaults (unzip and validate on every
+call), then the doStep series alone (the FMU extracted once, no validation), with and
+without the input. Prints the figures BENCHMARKS.md records.
 
     SERVOSCOPE_BIN=target/release/servoscope python tests/fmu/bench_fmpy.py
 """
@@ -12,7 +14,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from fmpy import simulate_fmu
+from fmpy import extract, simulate_fmu
 from test_fmpy import BIN, MODELS, STEP, grid, sweep_input
 
 REPEATS = 5
@@ -50,8 +52,16 @@ def main():
             [BIN, "run", model, "--data", data, "-o", tmp / "run.csv"], check=True))
         fmpy = best(lambda: simulate_fmu(
             str(fmu), stop_time=float(t[-1]), output_interval=STEP, input=signals))
-        print(f"FMI {fmi}: servoscope run {run * 1e3:.1f} ms, FMPy {fmpy * 1e3:.1f} ms, "
-              f"ratio {fmpy / run:.2f}")
+        unzipped = extract(str(fmu))
+        series = best(lambda: simulate_fmu(
+            unzipped, validate=False, stop_time=float(t[-1]), output_interval=STEP,
+            input=signals))
+        held = best(lambda: simulate_fmu(
+            unzipped, validate=False, stop_time=float(t[-1]), output_interval=STEP))
+        print(f"FMI {fmi}: servoscope run {run * 1e3:.1f} ms; FMPy defaults "
+              f"{fmpy * 1e3:.1f} ms ({fmpy / run:.2f}x); doStep series "
+              f"{series * 1e3:.1f} ms ({series / run:.2f}x); without input "
+              f"{held * 1e3:.1f} ms ({held / run:.2f}x)")
 
 
 if __name__ == "__main__":
