@@ -194,21 +194,24 @@ fn with_measured_x(cmd: &str, truth: &str) -> String {
         .collect()
 }
 
+/// Runs a command line (words split on spaces; MODEL is `model`) in `dir`, asserting
+/// that it succeeds; returns its standard output.
+fn succeed(line: &str, model: &str, dir: &Path) -> String {
+    let args: Vec<&str> = line
+        .split_whitespace()
+        .map(|w| if w == "MODEL" { model } else { w })
+        .collect();
+    let (ok, out, err) = servoscope(&args, dir);
+    assert!(ok, "{line}: {err}");
+    out
+}
+
 #[test]
 fn apply_keeps_the_model_history_and_the_report_draws_it_as_the_ladder() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path();
-    // A command line, words split on spaces; MODEL is the reference model.
     let model = model();
-    let run = |line: &str| {
-        let args: Vec<&str> = line
-            .split_whitespace()
-            .map(|w| if w == "MODEL" { model.as_str() } else { w })
-            .collect();
-        let (ok, out, err) = servoscope(&args, p);
-        assert!(ok, "{line}: {err}");
-        out
-    };
+    let run = |line: &str| succeed(line, &model, p);
     std::fs::write(p.join("cmd.csv"), step_command()).unwrap();
     // Measurements with a 10 ms sensor lag the reference model lacks.
     run("apply MODEL --effect sensor_lag --data cmd.csv -o lag.ron");
@@ -277,15 +280,7 @@ fn set_reaches_the_model_that_diagnose_and_apply_start_from() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path();
     let model = model();
-    let run = |line: &str| {
-        let args: Vec<&str> = line
-            .split_whitespace()
-            .map(|w| if w == "MODEL" { model.as_str() } else { w })
-            .collect();
-        let (ok, out, err) = servoscope(&args, p);
-        assert!(ok, "{line}: {err}");
-        out
-    };
+    let run = |line: &str| succeed(line, &model, p);
     // Measurements of the reference actuator with half its position gain (Kp has no
     // bounds: no calibration moves it).
     std::fs::write(p.join("cmd.csv"), step_command()).unwrap();
