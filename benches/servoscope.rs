@@ -61,11 +61,7 @@ fn best_of(n: usize, mut f: impl FnMut()) -> f64 {
 fn reference_experiments() -> Vec<Experiment> {
     REFERENCE_EXPERIMENTS
         .iter()
-        .map(|n| Experiment {
-            name: n.to_string(),
-            table: reference_inputs(n).unwrap(),
-            overrides: Scope::new(),
-        })
+        .map(|n| Experiment::new(*n, reference_inputs(n).unwrap()))
         .collect()
 }
 

@@ -202,11 +202,15 @@ pub struct SimArgs {
     #[arg(long)]
     pub solver: Option<String>,
     /// Fixed step (explicit solvers) or maximum step (s).
-    #[arg(long)]
+    #[arg(long, value_parser = values::positive_seconds)]
     pub dt: Option<f64>,
     /// Relative tolerance of the variable-step solvers.
     #[arg(long)]
     pub rtol: Option<f64>,
+    /// Output interval (s), apart from the solver's step; `run` with data records at the
+    /// data's time stamps unless this is given.
+    #[arg(long, value_parser = values::positive_seconds)]
+    pub output_dt: Option<f64>,
     /// Set a model parameter (SI): --set beta=1.1e9.
     #[arg(long = "set", value_name = "NAME=VALUE", value_parser = values::assignment)]
     pub set: Vec<Assignment>,

@@ -37,6 +37,17 @@ pub fn scope(assignments: &[Assignment]) -> Scope {
         .collect()
 }
 
+/// A time step or interval: a positive, finite number of seconds or an expression with a
+/// unit (`0.5 ms`).
+pub fn positive_seconds(text: &str) -> Result<f64, String> {
+    let v = eval(text, &Scope::new()).map_err(|e| e.to_string())?;
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("must be a positive time in seconds, got {v}"))
+    }
+}
+
 /// `NAME=COLUMN[:UNIT]`.
 pub fn column_map(text: &str) -> Result<ColumnMap, String> {
     text.parse()
@@ -70,6 +81,16 @@ mod tests {
         assert!(assignment("=3").is_err());
         let later = scope(&[assignment("k=1").unwrap(), assignment("k=2").unwrap()]);
         assert_eq!(later["k"], 2.0);
+    }
+
+    #[test]
+    fn steps_are_positive_seconds() {
+        assert_eq!(positive_seconds("1e-3").unwrap(), 1e-3);
+        assert!((positive_seconds("0.5 ms").unwrap() - 5e-4).abs() < 1e-15);
+        for bad in ["0", "-1e-3", "1/0"] {
+            let e = positive_seconds(bad).unwrap_err();
+            assert!(e.contains("positive time"), "{bad}: {e}");
+        }
     }
 
     #[test]

@@ -381,3 +381,59 @@ fn codegen_writes_the_committed_kernel_and_overwrites_only_kernels() {
     assert!(err.contains("not a generated kernel"), "{err}");
     assert_eq!(std::fs::read_to_string(&notes).unwrap(), "fn main() {}\n");
 }
+
+/// The first column of a run's CSV output.
+fn times(csv: &str) -> Vec<f64> {
+    csv.lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect()
+}
+
+#[test]
+fn output_interval_is_apart_from_the_data_stamps_and_the_solver_step() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv: String = std::iter::once("t,x_cmd\n".to_string())
+        .chain((0..=100).map(|k| format!("{},{}\n", k as f64 * 2e-3, k / 50)))
+        .collect();
+    std::fs::write(dir.path().join("step.csv"), csv).unwrap();
+    let m = model();
+    let run = |extra: &[&str]| {
+        let mut args = vec!["run", &m, "--data", "step.csv"];
+        args.extend_from_slice(extra);
+        let (ok, out, err) = servoscope(&args, dir.path());
+        assert!(ok, "{err}");
+        times(&out)
+    };
+    // Without an interval: the data's 2 ms stamps.
+    let stamps = run(&[]);
+    assert_eq!(stamps.len(), 101);
+    assert!((stamps[1] - 2e-3).abs() < 1e-12);
+    // With one: that grid over the data's span, whatever the solver's step.
+    let grid = run(&["--output-dt", "5 ms", "--solver", "rk4", "--dt", "1e-5"]);
+    assert_eq!(grid.len(), 41, "{grid:?}");
+    assert!(grid
+        .iter()
+        .enumerate()
+        .all(|(k, t)| (t - k as f64 * 5e-3).abs() < 1e-12));
+    // A suite entry's interval, and the command line's winning over it.
+    std::fs::write(
+        dir.path().join("suite.ron"),
+        r#"Suite(experiments: [(name: "s", file: "step.csv", output_dt: 0.01)])"#,
+    )
+    .unwrap();
+    let suite = |extra: &[&str]| {
+        let mut args = vec!["run", &m, "--suite", "suite.ron"];
+        args.extend_from_slice(extra);
+        let (ok, out, err) = servoscope(&args, dir.path());
+        assert!(ok, "{err}");
+        times(&out).len()
+    };
+    assert_eq!(suite(&[]), 21);
+    assert_eq!(suite(&["--output-dt", "0.05"]), 5);
+    let (ok, _, err) = servoscope(&["run", &m, "--output-dt=-1"], dir.path());
+    assert!(
+        !ok && err.contains("must be a positive time in seconds, got -1"),
+        "{err}"
+    );
+}

@@ -21,9 +21,22 @@ pub struct Experiment {
     pub name: String,
     pub table: Table,
     pub overrides: Scope,
+    /// Output interval of a plain run of this experiment (s); `None` records at the
+    /// data's time stamps. Comparisons always use the stamps.
+    pub output_dt: Option<f64>,
 }
 
 impl Experiment {
+    /// An experiment of `table` with no parameters of its own.
+    pub fn new(name: impl Into<String>, table: Table) -> Experiment {
+        Experiment {
+            name: name.into(),
+            table,
+            overrides: Scope::new(),
+            output_dt: None,
+        }
+    }
+
     pub fn from_file(path: &Path, maps: &[ColumnMap]) -> Result<Experiment> {
         let table = read_table(
             path,
@@ -36,11 +49,7 @@ impl Experiment {
             .file_stem()
             .map(|s| s.to_string_lossy().to_string())
             .unwrap_or_default();
-        Ok(Experiment {
-            name,
-            table,
-            overrides: Scope::new(),
-        })
+        Ok(Experiment::new(name, table))
     }
 }
 
@@ -192,6 +201,9 @@ pub struct SuiteEntry {
     /// Model parameter values (SI) for this experiment.
     #[serde(default)]
     pub params: IndexMap<String, f64>,
+    /// Output interval of a plain run (s); default: the data's time stamps.
+    #[serde(default)]
+    pub output_dt: Option<f64>,
 }
 
 /// Loads every experiment of a suite file.
@@ -225,6 +237,14 @@ pub fn load_suite(path: &Path) -> Result<Vec<Experiment>> {
                 exp.name = e.name.clone();
             }
             exp.overrides = e.params.iter().map(|(k, v)| (k.clone(), *v)).collect();
+            if let Some(h) = e.output_dt.filter(|h| !(h.is_finite() && *h > 0.0)) {
+                return Err(Error::Load(format!(
+                    "{}: experiment '{}': output_dt must be a positive time in seconds, got {h}",
+                    path.display(),
+                    exp.name
+                )));
+            }
+            exp.output_dt = e.output_dt;
             Ok(exp)
         })
         .collect()
@@ -270,6 +290,27 @@ pub fn run_compiled(
     probes: &[String],
     progress: &mut dyn FnMut(f64) -> bool,
 ) -> Result<Trace> {
+    run_table(compiled, table, sim, probes, Stamps::Data, progress)
+}
+
+/// Where a run over a table records its outputs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Stamps {
+    /// At the table's time stamps.
+    Data,
+    /// Every `sim.output_dt` from the table's first time stamp.
+    Interval,
+}
+
+/// Runs a compiled model over a table's time span, recording at `stamps`.
+pub fn run_table(
+    compiled: &mut Compiled,
+    table: &Table,
+    sim: &Simulation,
+    probes: &[String],
+    stamps: Stamps,
+    progress: &mut dyn FnMut(f64) -> bool,
+) -> Result<Trace> {
     let t = &table.time;
     if t.len() < 2 {
         return Err(Error::Data(format!(
@@ -289,7 +330,7 @@ pub fn run_compiled(
     let spec = RunSpec {
         t_start: t[0],
         t_end: t[t.len() - 1],
-        output_times: Some(t.clone()),
+        output_times: (stamps == Stamps::Data).then(|| t.clone()),
         breakpoints,
         probes: probes.to_vec(),
     };
@@ -321,11 +362,7 @@ mod tests {
             .iter()
             .map(|c| (c.to_string(), vec![0.0, 1.0, 1.0]))
             .collect();
-        Experiment {
-            name: name.into(),
-            table: Table::from_si(&format!("{name}.csv"), time, columns),
-            overrides: Scope::new(),
-        }
+        Experiment::new(name, Table::from_si(&format!("{name}.csv"), time, columns))
     }
 
     #[test]

@@ -353,11 +353,10 @@ mod tests {
         let time = (0..y.len()).map(|k| k as f64 * 1e-3).collect();
         let mut columns = indexmap::IndexMap::new();
         columns.insert("p".to_string(), y);
-        Experiment {
-            name: name.into(),
-            table: crate::io::Table::from_si(&format!("{name}.csv"), time, columns),
-            overrides: Scope::new(),
-        }
+        Experiment::new(
+            name,
+            crate::io::Table::from_si(&format!("{name}.csv"), time, columns),
+        )
     }
 
     #[test]

@@ -112,11 +112,7 @@ pub fn synthesize(
         table.header.push(name.clone());
     }
     let name = inputs.source.trim_end_matches(".csv").to_string();
-    Ok(Experiment {
-        name,
-        table,
-        overrides: Scope::new(),
-    })
+    Ok(Experiment::new(name, table))
 }
 
 /// The measurement noise of the reference experiments.

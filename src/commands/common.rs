@@ -42,6 +42,9 @@ pub fn settings(model: &Model, a: &SimArgs) -> Simulation {
     if let Some(r) = a.rtol {
         sim.rtol = r;
     }
+    if let Some(h) = a.output_dt {
+        sim.output_dt = h;
+    }
     sim
 }
 

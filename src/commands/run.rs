@@ -2,7 +2,7 @@
 
 use super::common::{experiments_for, load_model, overrides, progress_bar, registry, settings};
 use crate::args::RunArgs;
-use servoscope_analysis::experiment::run_compiled;
+use servoscope_analysis::experiment::{run_table, Stamps};
 use servoscope_analysis::io::csv::write_table;
 use servoscope_engine::{simulate, Error, Inputs, Result, RunSpec, Trace};
 
@@ -21,7 +21,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
         }
     }
     let mut compiled = model.compile(&registry(), &sets)?;
-    let sim = settings(&model, &a.sim);
+    let mut sim = settings(&model, &a.sim);
     let bar = progress_bar("simulating");
     let mut progress = |f: f64| {
         if let Some(b) = &bar {
@@ -30,7 +30,26 @@ pub fn run(a: &RunArgs) -> Result<()> {
         true
     };
     let trace = match exps.first() {
-        Some(e) => run_compiled(&mut compiled, &e.table, &sim, &a.probe, &mut progress)?,
+        Some(e) => {
+            // An output interval on the command line wins over the suite's; either
+            // records on that grid rather than at the data's stamps.
+            let stamps = match (a.sim.output_dt, e.output_dt) {
+                (Some(_), _) => Stamps::Interval,
+                (None, Some(h)) => {
+                    sim.output_dt = h;
+                    Stamps::Interval
+                }
+                (None, None) => Stamps::Data,
+            };
+            run_table(
+                &mut compiled,
+                &e.table,
+                &sim,
+                &a.probe,
+                stamps,
+                &mut progress,
+            )?
+        }
         None => {
             let t_end = a.t_end.unwrap_or(sim.t_end);
             let spec = RunSpec {
