@@ -32,6 +32,29 @@ fn check_summarises_the_reference_model() {
         out.contains("states      7") && out.contains("uncertain   beta, Cd, wn, M, B"),
         "{out}"
     );
+    // The fastest mode where the run starts, and Euler's limit for it: the closed form
+    // |1 + hλ| <= 1  <=>  h <= 2 |Re λ| / |λ|^2.
+    let mode = out
+        .split("fastest     λ = ")
+        .nth(1)
+        .expect("a fastest mode");
+    let nums: Vec<f64> = mode
+        .split([' ', 'i'])
+        .take(3)
+        .filter_map(|w| w.parse().ok())
+        .collect();
+    let (re, im) = (nums[0], nums.get(1).copied().unwrap_or(0.0));
+    let euler: f64 = out
+        .split("stable step euler ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|v| v.parse().ok())
+        .expect("an Euler step");
+    let want = 2.0 * re.abs() / (re * re + im * im);
+    assert!(
+        (euler / want - 1.0).abs() < 2e-3,
+        "{euler} vs {want}: {out}"
+    );
 }
 
 #[test]

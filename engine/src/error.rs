@@ -44,6 +44,9 @@ pub enum SimError {
     },
     #[error("at t = {t:.6} s: {message}")]
     Other { t: f64, message: String },
+    /// A fixed-step explicit run whose step the model's fastest mode does not allow.
+    #[error("at t = {t:.6} s: {message}")]
+    Unstable { t: f64, message: String },
     #[error("stopped by the user at t = {t:.6} s")]
     Cancelled { t: f64 },
 }

@@ -5,6 +5,7 @@ use crate::compiled::{Compiled, OutSignal};
 use crate::diagram::Simulation;
 use crate::error::{Error, SimError};
 use crate::solver::{self, OdeSystem, Stepper, Tolerances};
+use crate::stability::ExplicitGuard;
 use crate::trace::{RunStats, Trace};
 
 /// A sampled input signal, read by linear interpolation and held beyond its ends.
@@ -182,7 +183,14 @@ pub fn simulate(
     stepper.set_structure(&model.jacobian_structure());
     let channels = channels(model, spec)?;
     let out_times = output_times(sim, spec)?;
-    Driver::new(model, inputs, stepper, spec, channels, out_times).run(progress)
+    let guard = stepper.stability_polynomial().map(|poly| ExplicitGuard {
+        solver: stepper.name(),
+        poly,
+        h: sim.dt.unwrap_or(f64::NAN),
+    });
+    let mut driver = Driver::new(model, inputs, stepper, spec, channels, out_times);
+    driver.guard = guard;
+    driver.run(progress)
 }
 
 /// The solver `sim` names, with its tolerances and step bounds.
@@ -363,6 +371,8 @@ struct Driver<'a> {
     /// Events in a row located at the very start of their step.
     stalled_events: usize,
     last_report: f64,
+    /// Set for fixed-step explicit solvers.
+    guard: Option<ExplicitGuard>,
 }
 
 impl<'a> Driver<'a> {
@@ -433,11 +443,15 @@ impl<'a> Driver<'a> {
             xm: vec![0.0; n],
             stalled_events: 0,
             last_report: spec.t_start,
+            guard: None,
         }
     }
 
     fn run(mut self, progress: &mut dyn FnMut(f64) -> bool) -> Result<Trace, Error> {
         self.sys.outputs_at(self.t, &self.x)?;
+        if let Some(g) = &self.guard {
+            g.check_start(self.sys.model, self.t, &self.x, self.t_end - self.t_start)?;
+        }
         loop {
             let any_hit = self.sample_hits()?;
             self.events_at_start(any_hit)?;
@@ -579,12 +593,29 @@ impl<'a> Driver<'a> {
         self.t = if self.x.is_empty() {
             target
         } else {
-            self.stepper
+            match self
+                .stepper
                 .step(&mut self.sys, self.t, &mut self.x, target)
-                .map_err(|e| name_state(e, self.sys.model))?
+            {
+                Ok(t) => t,
+                Err(e) => return Err(self.explain(e)),
+            }
         };
         self.stats.steps += 1;
+        if let Some(g) = &self.guard {
+            let start = (self.seg.t0, &self.seg.x0[..]);
+            g.check_step(self.sys.model, start, self.t, &self.x)?;
+        }
         Ok(())
+    }
+
+    /// A solver's failure named by its state; an explicit run's told as divergence.
+    fn explain(&mut self, e: SimError) -> Error {
+        let e = match &self.guard {
+            Some(g) => g.explain(self.sys.model, (self.seg.t0, &self.seg.x0), e),
+            None => e,
+        };
+        name_state(e, self.sys.model)
     }
 
     /// The event functions at the step's end into `g1`; true when one changed sign.

@@ -10,7 +10,7 @@ use crate::params::{ParamResult, Params};
 use crate::registry::{BlockKind, Registry};
 use crate::simulate::{simulate, Inputs, RunSpec};
 use crate::units::Quantity::*;
-use crate::{Compiled, Error, Trace};
+use crate::{Compiled, Error, SimError, Trace};
 
 struct Constant(f64);
 impl Block for Constant {
@@ -260,6 +260,10 @@ fn model(text: &str) -> Result<Compiled, Error> {
 }
 
 fn run(m: &mut Compiled, solver: &str, dt: Option<f64>, t_end: f64) -> Trace {
+    run_result(m, solver, dt, t_end).unwrap()
+}
+
+fn run_result(m: &mut Compiled, solver: &str, dt: Option<f64>, t_end: f64) -> Result<Trace, Error> {
     let sim = Simulation {
         solver: solver.into(),
         dt,
@@ -273,7 +277,7 @@ fn run(m: &mut Compiled, solver: &str, dt: Option<f64>, t_end: f64) -> Trace {
         ..RunSpec::default()
     };
     let mut inputs = Inputs::none(m);
-    simulate(m, &sim, &mut inputs, &spec, &mut |_| true).unwrap()
+    simulate(m, &sim, &mut inputs, &spec, &mut |_| true)
 }
 
 #[test]
@@ -744,4 +748,63 @@ fn an_every_step_update_that_changes_no_output_keeps_the_evaluation() {
     assert!(!m.evaluated.valid, "0.75 raises it");
     m.eval_outputs(0.7, &[0.75]).unwrap();
     assert_eq!(y(&m), 0.75);
+}
+
+/// x' = c - k x (k > 0, a decaying lag) or x' = k x + c (k < 0 as given: growth).
+fn lag(k: f64) -> Compiled {
+    model(&format!(
+        r#"(blocks: {{
+            "c": (kind: "constant", params: {{"value": 1.0}}),
+            "x": (kind: "integrator"), "s": (kind: "sub"), "k": (kind: "gain", params: {{"k": {k:?}}}),
+        }},
+        wires: [(from: "c.y", to: ["s.a"]), (from: "x.y", to: ["s.b"]), (from: "s.y", to: ["k.u"]), (from: "k.y", to: ["x.u"])],
+        outports: [(name: "x", from: "x.y")])"#
+    ))
+    .unwrap()
+}
+
+#[test]
+fn an_explicit_step_beyond_the_fastest_mode_is_refused_with_the_step_it_allows() {
+    // x' = k (1 - x), λ = -k = -1e4: Euler is stable for h <= 2/k = 2e-4 s, RK4 for
+    // h <= 2.785/k.
+    let e = run_result(&mut lag(1e4), "euler", Some(1e-3), 1.0).unwrap_err();
+    let text = e.to_string();
+    assert!(
+        text.contains("euler with a step of 1e-3 s is unstable"),
+        "{text}"
+    );
+    assert!(
+        text.contains("λ = -1.000e4 1/s (time constant 1.000e-4 s)"),
+        "{text}"
+    );
+    assert!(text.contains("grows 9.000e0x per step"), "{text}");
+    assert!(text.contains("a step of at most 2.000e-4 s"), "{text}");
+    let text = run_result(&mut lag(1e4), "rk4", Some(1e-3), 1.0)
+        .unwrap_err()
+        .to_string();
+    assert!(text.contains("a step of at most 2.785e-4 s"), "{text}");
+    // Within the limit the run goes ahead and decays to the fixed point.
+    let tr = run_result(&mut lag(1e4), "euler", Some(1e-4), 0.01).unwrap();
+    assert!((tr.values[0].last().unwrap() - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn an_explicit_run_that_grows_beyond_any_physical_size_stops() {
+    // x' = 1 + x grows as e^t (the model's own growth, not the method's): no decaying
+    // mode to blame, so the message says the model grows, at the time it passed 1e9.
+    let e = run_result(&mut lag(-1.0), "rk4", Some(1e-2), 40.0).unwrap_err();
+    let text = e.to_string();
+    assert!(
+        text.contains("the rk4 run with a step of 1e-2 s diverged"),
+        "{text}"
+    );
+    assert!(text.contains("state 'x.x' reached"), "{text}");
+    assert!(text.contains("the model itself grows"), "{text}");
+    let SimError::Unstable { t, .. } = (match e {
+        Error::Sim(s) => s,
+        other => panic!("{other}"),
+    }) else {
+        panic!("not Unstable")
+    };
+    assert!((t - 1e9f64.ln()).abs() < 0.02, "stopped at {t}");
 }

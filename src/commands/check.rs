@@ -2,7 +2,8 @@
 
 use super::common::{load_model, registry};
 use servoscope_engine::expr::Scope;
-use servoscope_engine::{Error, Result, SampleTime};
+use servoscope_engine::stability::{describe, Modes};
+use servoscope_engine::{solver, Compiled, Error, Result, SampleTime};
 use servoscope_fmu::archive::read_fmu;
 use servoscope_fmu::import::{block_ports, Port};
 use servoscope_fmu::FmiVersion;
@@ -16,7 +17,7 @@ pub fn check(path: &Path) -> Result<()> {
         return check_fmu(path);
     }
     let model = load_model(path)?;
-    let compiled = model.compile(&registry(), &Scope::new())?;
+    let mut compiled = model.compile(&registry(), &Scope::new())?;
     let d = &model.diagram;
     println!("{}: ok", path.display());
     println!(
@@ -103,6 +104,28 @@ pub fn check(path: &Path) -> Result<()> {
         println!("  history     {every} block(s) keep a history (delays)");
     }
     println!("  solver      {}", d.simulation.solver);
+    print_step_limits(&mut compiled)?;
+    Ok(())
+}
+
+/// The fastest mode where a run starts, and the largest stable Euler and RK4 steps.
+fn print_step_limits(compiled: &mut Compiled) -> Result<()> {
+    let x0 = compiled.initial_state();
+    let modes = Modes::at(compiled, 0.0, &x0)?;
+    let Some(fastest) = modes.fastest() else {
+        println!("  fastest     no decaying mode at the start");
+        return Ok(());
+    };
+    println!("  fastest     {} at the start", describe(fastest));
+    let steps: Vec<String> = ["euler", "rk4"]
+        .into_iter()
+        .filter_map(|name| {
+            let poly = solver::explicit_tableau(name)?.stability_polynomial();
+            let limit = modes.stable_step(&poly)?;
+            Some(format!("{name} {:.3e} s", limit.h))
+        })
+        .collect();
+    println!("  stable step {} (fixed-step solvers)", steps.join(", "));
     Ok(())
 }
 

@@ -64,6 +64,23 @@ impl Tableau {
     pub fn stages(&self) -> usize {
         self.b.len()
     }
+
+    /// R(z) = 1 + z bᵀ(I - zA)⁻¹𝟙 = 1 + Σ_k z^k bᵀA^(k-1)𝟙: a polynomial of degree s,
+    /// A being strictly lower triangular.
+    pub fn stability_polynomial(&self) -> Vec<f64> {
+        let s = self.stages();
+        let mut coeffs = vec![1.0];
+        let mut v = vec![1.0; s]; // A^(k-1) 𝟙
+        for _ in 0..s {
+            coeffs.push(self.b.iter().zip(&v).map(|(b, v)| b * v).sum());
+            v = self
+                .a
+                .iter()
+                .map(|row| row.iter().zip(&v).map(|(a, v)| a * v).sum())
+                .collect();
+        }
+        coeffs
+    }
 }
 
 /// A fixed-step explicit Runge-Kutta solver.
@@ -134,10 +151,38 @@ impl Stepper for Explicit {
     fn adaptive(&self) -> bool {
         false
     }
+
+    fn stability_polynomial(&self) -> Option<Vec<f64>> {
+        Some(self.tableau.stability_polynomial())
+    }
 }
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn stability_polynomials_are_the_truncated_exponential() {
+        // An explicit method of s = p stages and order p has R(z) = Σ_{k≤p} z^k/k!.
+        for (tab, p) in [
+            (Tableau::euler(), 1),
+            (Tableau::heun(), 2),
+            (Tableau::bs3(), 3),
+            (Tableau::rk4(), 4),
+        ] {
+            let want: Vec<f64> = (0..=p)
+                .scan(1.0, |f, k| {
+                    *f /= if k == 0 { 1.0 } else { k as f64 };
+                    Some(*f)
+                })
+                .collect();
+            let got = tab.stability_polynomial();
+            assert_eq!(got.len(), want.len(), "{}", tab.name);
+            for (g, w) in got.iter().zip(&want) {
+                assert!((g - w).abs() < 1e-15, "{}: {got:?}", tab.name);
+            }
+        }
+    }
+
     use super::*;
     use crate::solver::testing::*;
 

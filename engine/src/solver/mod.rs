@@ -94,6 +94,12 @@ pub trait Stepper: Send {
     ) -> Result<f64, SimError>;
     /// Whether this solver adapts its step to an error estimate.
     fn adaptive(&self) -> bool;
+    /// A fixed-step explicit method's stability polynomial R(z) (coefficients from z^0):
+    /// one step of x' = λx multiplies x by R(hλ). `None` for the others, whose error
+    /// control or implicit stages keep them stable.
+    fn stability_polynomial(&self) -> Option<Vec<f64>> {
+        None
+    }
 }
 
 /// Builds a solver by name: `stiff`/`rodas4`, `dopri5`, `euler`, `heun`, `rk4`, `bs3`.
@@ -101,10 +107,17 @@ pub fn by_name(name: &str, n: usize, tol: &Tolerances) -> Option<Box<dyn Stepper
     Some(match name {
         "stiff" | "rodas4" => Box::new(Rosenbrock::new(n, tol.clone())),
         "dopri5" => Box::new(Dopri5::new(n, tol.clone())),
-        "euler" => Box::new(Explicit::new(Tableau::euler(), n, tol.h_max)),
-        "heun" => Box::new(Explicit::new(Tableau::heun(), n, tol.h_max)),
-        "rk4" => Box::new(Explicit::new(Tableau::rk4(), n, tol.h_max)),
-        "bs3" => Box::new(Explicit::new(Tableau::bs3(), n, tol.h_max)),
+        _ => Box::new(Explicit::new(explicit_tableau(name)?, n, tol.h_max)),
+    })
+}
+
+/// The tableau of the fixed-step explicit solver `name`; `None` for the others.
+pub fn explicit_tableau(name: &str) -> Option<Tableau> {
+    Some(match name {
+        "euler" => Tableau::euler(),
+        "heun" => Tableau::heun(),
+        "rk4" => Tableau::rk4(),
+        "bs3" => Tableau::bs3(),
         _ => return None,
     })
 }
