@@ -23,17 +23,30 @@ impl PulseTrain {
     pub fn schedule(&self) -> (&[f64], &[f64]) {
         (&self.ends, &self.levels)
     }
-    fn value(&self, t: f64) -> f64 {
+    /// The pulse at `t`: its index in the record, and the records repeated before it.
+    fn pulse(&self, t: f64) -> (usize, f64) {
         let total = self.ends[self.ends.len() - 1];
-        let tm = if t < 0.0 { 0.0 } else { t % total };
-        let i = self.ends.partition_point(|&e| e <= tm);
-        self.levels[i.min(self.levels.len() - 1)]
+        let t = t.max(0.0);
+        let i = self.ends.partition_point(|&e| e <= t % total);
+        (i.min(self.levels.len() - 1), (t / total).floor())
     }
 }
 
 impl Block for PulseTrain {
     fn outputs(&self, io: &Io, y: &mut [f64]) {
-        y[0] = self.value(io.t);
+        y[0] = self.levels[self.pulse(io.t).0];
+    }
+    /// `±min(t - start, end - t)` of the pulse at `t`, the sign alternating from pulse
+    /// to pulse (across repeats too): continuous, zero at every edge, and of another
+    /// sign on either side of it.
+    fn zero_crossings(&self, io: &Io, g: &mut [f64]) {
+        let (i, repeats) = self.pulse(io.t);
+        let total = self.ends[self.ends.len() - 1];
+        let tm = io.t.max(0.0) - repeats * total;
+        let start = if i == 0 { 0.0 } else { self.ends[i - 1] };
+        let distance = (tm - start).min(self.ends[i] - tm);
+        let odd = (i + (repeats as usize % 2) * self.ends.len()) % 2 == 1;
+        g[0] = if odd { -distance } else { distance };
     }
 }
 
@@ -110,7 +123,9 @@ pub fn build(p: &Params) -> ParamResult<Built> {
         levels.push(lower + ul * (upper - lower));
     }
     Ok(Built::new(
-        BlockSpec::new().output("y", q, "the pulse train"),
+        BlockSpec::new()
+            .output("y", q, "the pulse train")
+            .zero_crossings(1),
         PulseTrain { ends, levels },
     ))
 }
@@ -157,6 +172,37 @@ mod tests {
                 y[0]
             })
             .collect()
+    }
+
+    #[test]
+    fn every_edge_is_an_event_also_where_the_record_repeats() {
+        for duration in [0.3, 0.35] {
+            let b = testkit::build(&kind(), &[("duration", ParamValue::Number(duration))]).unwrap();
+            assert_eq!(b.spec.zero_crossings, 1);
+            let at = |t: f64| {
+                let io = Io {
+                    t,
+                    u: &[],
+                    x: &[],
+                    d: &[],
+                };
+                let (mut y, mut g) = ([0.0], [0.0]);
+                b.block.outputs(&io, &mut y);
+                b.block.zero_crossings(&io, &mut g);
+                (y[0], g[0])
+            };
+            // Samples between the millisecond edges; three repeats of the record.
+            let (mut y0, mut g0) = at(5e-5);
+            let mut edges = 0;
+            for k in 1..12_000 {
+                let (y, g) = at(5e-5 + k as f64 * 1e-4);
+                let changed = y != y0;
+                assert_eq!(changed, g.signum() != g0.signum(), "at sample {k}");
+                edges += changed as usize;
+                (y0, g0) = (y, g);
+            }
+            assert!(edges > 3 * 5, "{edges} edges");
+        }
     }
 
     #[test]
