@@ -105,3 +105,30 @@ fn two_gigabyte_files_are_streamed_and_refused_early() {
         );
     }
 }
+
+#[test]
+fn a_saturation_without_limits_is_warned_about_and_passes_its_input_through() {
+    let path = common::root().join("tests/bad_inputs/saturation_no_limits.ron");
+    let servoscope = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_servoscope"))
+            .args(args)
+            .arg(&path)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{out:?}");
+        (
+            String::from_utf8_lossy(&out.stdout).to_string(),
+            String::from_utf8_lossy(&out.stderr).to_string(),
+        )
+    };
+    let warning =
+        "block 'limit' (saturation): no limits given (lower, upper): it passes its input through";
+    let (out, _) = servoscope(&["check"]);
+    assert!(out.contains(&format!("warning     {warning}")), "{out}");
+    let (out, err) = servoscope(&["run", "--t-end", "0.01"]);
+    assert_eq!(err.trim(), format!("servoscope: warning: {warning}"));
+    assert!(
+        out.lines().nth(1).unwrap().ends_with(",5.000000000e6"),
+        "{out}"
+    );
+}

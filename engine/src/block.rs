@@ -64,6 +64,9 @@ pub struct BlockSpec {
     /// Outputs that never change (no inputs, states or time dependence): evaluated
     /// once when the model is compiled, not at every evaluation.
     pub constant: bool,
+    /// What a user should know of this block as built: a parameter choice that is legal
+    /// but likely unintended (a saturation with no limits).
+    pub warnings: Vec<String>,
 }
 
 impl Default for BlockSpec {
@@ -83,6 +86,7 @@ impl BlockSpec {
             sample_time: SampleTime::Continuous,
             constraint: false,
             constant: false,
+            warnings: Vec::new(),
         }
     }
     /// An input with direct feedthrough to the outputs.
@@ -148,6 +152,10 @@ impl BlockSpec {
     /// with inputs, states or a sample time.
     pub fn constant(mut self) -> Self {
         self.constant = true;
+        self
+    }
+    pub fn warning(mut self, message: impl Into<String>) -> Self {
+        self.warnings.push(message.into());
         self
     }
     pub fn input_index(&self, name: &str) -> Option<usize> {

@@ -855,6 +855,7 @@ fn block_info(b: &FlatBlock) -> BlockInfo {
         output_names: spec.outputs.iter().map(|p| p.name.clone()).collect(),
         state_names: spec.states.iter().map(|p| p.name.clone()).collect(),
         sample_time: spec.sample_time,
+        warnings: spec.warnings.clone(),
     }
 }
 

@@ -44,6 +44,7 @@ pub struct BlockInfo {
     pub output_names: Vec<String>,
     pub state_names: Vec<String>,
     pub sample_time: SampleTime,
+    pub warnings: Vec<String>,
 }
 
 /// The compiled model. It runs once: compile again for another run (compiling is cheap).
@@ -158,6 +159,17 @@ impl Compiled {
     }
     pub fn blocks(&self) -> &[BlockInfo] {
         &self.info
+    }
+    /// Each block's warnings, as "block 'path' (kind): warning".
+    pub fn warnings(&self) -> Vec<String> {
+        self.info
+            .iter()
+            .flat_map(|b| {
+                b.warnings
+                    .iter()
+                    .map(move |w| format!("block '{}' ({}): {w}", b.path, b.kind))
+            })
+            .collect()
     }
     /// The blocks of each algebraic loop, as paths.
     pub fn loop_descriptions(&self) -> Vec<String> {

@@ -105,6 +105,9 @@ pub fn check(path: &Path) -> Result<()> {
     }
     println!("  solver      {}", d.simulation.solver);
     print_step_limits(&mut compiled)?;
+    for w in compiled.warnings() {
+        println!("  warning     {w}");
+    }
     Ok(())
 }
 

@@ -21,6 +21,9 @@ pub fn run(a: &RunArgs) -> Result<()> {
         }
     }
     let mut compiled = model.compile(&registry(), &sets)?;
+    for w in compiled.warnings() {
+        eprintln!("servoscope: warning: {w}");
+    }
     let mut sim = settings(&model, &a.sim);
     let bar = progress_bar("simulating");
     let mut progress = |f: f64| {

@@ -39,12 +39,20 @@ pub fn build_saturation(p: &Params) -> ParamResult<Built> {
         ("upper", "upper limit (default: none)"),
         q.si_unit(),
     )?;
-    Ok(Built::new(
+    let mut spec =
         BlockSpec::new()
             .input("u", q, "input")
-            .output("y", q, "u clamped to [lower, upper]"),
-        Saturation { lower, upper },
-    ))
+            .output("y", q, "u clamped to [lower, upper]");
+    if lower == f64::NEG_INFINITY && upper == f64::INFINITY {
+        spec = spec.warning("no limits given (lower, upper): it passes its input through");
+    } else if q != Quantity::Signal {
+        spec = spec.warning(format!(
+            "clamps a {} to [{lower:e}, {upper:e}] {} (SI): check the limits' units",
+            q.name(),
+            q.si_unit()
+        ));
+    }
+    Ok(Built::new(spec, Saturation { lower, upper }))
 }
 
 /// Dead zone: `y = u - upper` for `u > upper`, `y = u - lower` for `u < lower`, 0 in
@@ -291,6 +299,23 @@ mod tests {
     use super::*;
     use crate::testkit::{self, Harness};
     use servoscope_engine::{BlockKind, ParamValue};
+
+    #[test]
+    fn a_saturation_warns_of_no_limits_and_of_clamping_a_physical_quantity() {
+        let kind = *crate::registry().get("saturation").unwrap();
+        let warnings =
+            |params: &[(&str, ParamValue)]| testkit::build(&kind, params).unwrap().spec.warnings;
+        assert!(warnings(&[])[0].contains("no limits given"));
+        let pressure = warnings(&[
+            ("quantity", ParamValue::Text("pressure".into())),
+            ("upper", 1.0.into()),
+        ]);
+        assert!(
+            pressure[0].contains("clamps a pressure to [-inf, 1e0] Pa (SI)"),
+            "{pressure:?}"
+        );
+        assert!(warnings(&[("lower", (-1.0).into()), ("upper", 1.0.into())]).is_empty());
+    }
 
     fn kind(build: servoscope_engine::registry::BuildFn) -> BlockKind {
         BlockKind {
