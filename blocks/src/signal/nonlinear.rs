@@ -1,6 +1,6 @@
 //! Static and stateful nonlinearities.
 
-use super::common::{in_out, limits, quantity, ratio_unit};
+use super::common::{in_out, limits, quantity, ratio_unit, unbounded};
 use servoscope_engine::{Block, BlockSpec, Built, Io, ParamError, ParamResult, Params, Quantity};
 
 fn ordered(lo_name: &str, lo: f64, hi_name: &str, hi: f64) -> ParamResult<()> {
@@ -82,15 +82,16 @@ pub fn build_dead_zone(p: &Params) -> ParamResult<Built> {
         "signal",
         "quantity of the input and the output",
     )?;
-    let lower = p.number("lower", -0.5, q.si_unit(), "lower edge of the dead band")?;
-    let upper = p.number("upper", 0.5, q.si_unit(), "upper edge of the dead band")?;
+    let lower = p.number("lower", 0.0, q.si_unit(), "lower edge of the dead band")?;
+    let upper = p.number("upper", 0.0, q.si_unit(), "upper edge of the dead band")?;
     ordered("lower", lower, "upper", upper)?;
-    Ok(Built::new(
-        BlockSpec::new()
-            .input("u", q, "input")
-            .output("y", q, "u less the dead band"),
-        DeadZone { lower, upper },
-    ))
+    let mut spec = BlockSpec::new()
+        .input("u", q, "input")
+        .output("y", q, "u less the dead band");
+    if lower == upper {
+        spec = spec.warning("no dead band given (lower = upper): it passes its input through");
+    }
+    Ok(Built::new(spec, DeadZone { lower, upper }))
 }
 
 /// Rate limiter (Simulink form): with `y_p` the output at the last accepted step `t_p`,
@@ -107,7 +108,9 @@ impl RateLimiter {
             return u;
         }
         let dt = (t - d[1]).max(0.0);
-        d[0] + (u - d[0]).clamp(self.falling * dt, self.rising * dt)
+        // An infinite rate is no limit, even over dt = 0 (where inf * 0 is NaN).
+        let change = |rate: f64| if rate.is_infinite() { rate } else { rate * dt };
+        d[0] + (u - d[0]).clamp(change(self.falling), change(self.rising))
     }
 }
 
@@ -131,22 +134,33 @@ pub fn build_rate_limiter(p: &Params) -> ParamResult<Built> {
         "quantity of the input and the output",
     )?;
     let rate = ratio_unit(q, Quantity::Time);
-    let rising = p.non_negative("rising", 1.0, &rate, "largest rising slew rate")?;
-    let falling = p.number("falling", -1.0, &rate, "largest falling slew rate (<= 0)")?;
+    let rising = unbounded(p.non_negative(
+        "rising",
+        f64::MAX,
+        &rate,
+        "largest rising slew rate (default: none)",
+    )?);
+    let falling = unbounded(p.number(
+        "falling",
+        -f64::MAX,
+        &rate,
+        "largest falling slew rate, <= 0 (default: none)",
+    )?);
     if falling > 0.0 {
         return Err(ParamError::new(
             "falling",
             format!("must be <= 0 (a negative slew rate), got {falling}"),
         ));
     }
-    Ok(Built::new(
-        BlockSpec::new()
-            .input("u", q, "input")
-            .output("y", q, "rate-limited input")
-            .discrete_states(3)
-            .every_step(),
-        RateLimiter { rising, falling },
-    ))
+    let mut spec = BlockSpec::new()
+        .input("u", q, "input")
+        .output("y", q, "rate-limited input")
+        .discrete_states(3)
+        .every_step();
+    if rising == f64::INFINITY && falling == f64::NEG_INFINITY {
+        spec = spec.warning("no rates given (rising, falling): it passes its input through");
+    }
+    Ok(Built::new(spec, RateLimiter { rising, falling }))
 }
 
 /// Backlash (play): the output follows the input only when the input pushes it from one
@@ -376,7 +390,8 @@ mod tests {
 
     #[test]
     fn dead_zone_saturation_quantizer() {
-        let h = Harness::new(testkit::build(&kind(build_dead_zone), &[]).unwrap());
+        let band = [("lower", n(-0.5)), ("upper", n(0.5))];
+        let h = Harness::new(testkit::build(&kind(build_dead_zone), &band).unwrap());
         assert_eq!(h.outputs(&[0.3]), vec![0.0]);
         assert_eq!(h.outputs(&[1.5]), vec![1.0]);
         assert_eq!(h.outputs(&[-0.75]), vec![-0.25]);
