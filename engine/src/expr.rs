@@ -10,26 +10,113 @@ pub type Scope = BTreeMap<String, f64>;
 
 /// Evaluates `text` in `scope`. The error says what was expected and where.
 pub fn eval(text: &str, scope: &Scope) -> Result<f64, String> {
-    let trimmed = text.trim();
-    if let Some((head, tail)) = trimmed.rsplit_once(char::is_whitespace) {
-        if let Some(unit) = parse_unit(tail) {
-            if !scope.contains_key(tail) {
-                return Ok(eval(head, scope)? * unit.factor);
+    Ok(Expr::parse(text, &[], scope)?.eval(&[]))
+}
+
+/// A parsed expression: names in `vars` are variables read at each evaluation (a math
+/// block's inputs), the others are the scope's values, fixed when parsed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Expr(Node);
+
+#[derive(Clone, Debug, PartialEq)]
+enum Node {
+    Num(f64),
+    Var(usize),
+    Neg(Box<Node>),
+    Bin(Op, Box<Node>, Box<Node>),
+    Call(&'static str, Vec<Node>),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Op {
+    Add,
+    Sub,
+    Mul,
+    Div,
+    Pow,
+}
+
+impl Expr {
+    /// Parses `text`, a trailing unit converting the whole to SI (`"1000 psi"`).
+    pub fn parse(text: &str, vars: &[&str], scope: &Scope) -> Result<Expr, String> {
+        let trimmed = text.trim();
+        if let Some((head, tail)) = trimmed.rsplit_once(char::is_whitespace) {
+            if let Some(unit) = parse_unit(tail) {
+                if !scope.contains_key(tail) && !vars.contains(&tail) {
+                    let Expr(head) = Expr::parse(head, vars, scope)?;
+                    let factor = Box::new(Node::Num(unit.factor));
+                    return Ok(Expr(Node::Bin(Op::Mul, Box::new(head), factor)));
+                }
+            }
+        }
+        let mut p = Parser {
+            s: trimmed.as_bytes(),
+            i: 0,
+            scope,
+            vars,
+            text: trimmed,
+        };
+        let node = p.sum()?;
+        p.skip_ws();
+        if p.i < p.s.len() {
+            return Err(p.err("an operator or the end of the expression"));
+        }
+        Ok(Expr(node))
+    }
+
+    /// The value with the variables at `vars` (in the order given to [`Expr::parse`]).
+    pub fn eval(&self, vars: &[f64]) -> f64 {
+        self.0.eval(vars)
+    }
+}
+
+impl Node {
+    fn eval(&self, vars: &[f64]) -> f64 {
+        match self {
+            Node::Num(v) => *v,
+            Node::Var(i) => vars[*i],
+            Node::Neg(a) => -a.eval(vars),
+            Node::Bin(op, a, b) => {
+                let (a, b) = (a.eval(vars), b.eval(vars));
+                match op {
+                    Op::Add => a + b,
+                    Op::Sub => a - b,
+                    Op::Mul => a * b,
+                    Op::Div => a / b,
+                    Op::Pow => a.powf(b),
+                }
+            }
+            Node::Call(f, args) => {
+                let a = args[0].eval(vars);
+                let b = || args[1].eval(vars);
+                match *f {
+                    "sqrt" => a.sqrt(),
+                    "exp" => a.exp(),
+                    "ln" => a.ln(),
+                    "log10" => a.log10(),
+                    "sin" => a.sin(),
+                    "cos" => a.cos(),
+                    "tan" => a.tan(),
+                    "abs" => a.abs(),
+                    "sign" => sign(a),
+                    "min" => a.min(b()),
+                    "max" => a.max(b()),
+                    _ => a.powf(b()),
+                }
             }
         }
     }
-    let mut p = Parser {
-        s: trimmed.as_bytes(),
-        i: 0,
-        scope,
-        text: trimmed,
-    };
-    let v = p.sum()?;
-    p.skip_ws();
-    if p.i < p.s.len() {
-        return Err(p.err("an operator or the end of the expression"));
+}
+
+/// -1, 0 or 1 (0 at 0, unlike `f64::signum`).
+fn sign(a: f64) -> f64 {
+    if a > 0.0 {
+        1.0
+    } else if a < 0.0 {
+        -1.0
+    } else {
+        0.0
     }
-    Ok(v)
 }
 
 /// Names an expression refers to (for dependency checks and the editor).
@@ -55,14 +142,15 @@ pub fn names(text: &str) -> Vec<String> {
     out
 }
 
-const FUNCS: [&str; 11] = [
-    "sqrt", "exp", "ln", "log10", "sin", "cos", "tan", "abs", "min", "max", "pow",
+const FUNCS: [&str; 12] = [
+    "sqrt", "exp", "ln", "log10", "sin", "cos", "tan", "abs", "sign", "min", "max", "pow",
 ];
 
 struct Parser<'a> {
     s: &'a [u8],
     i: usize,
     scope: &'a Scope,
+    vars: &'a [&'a str],
     text: &'a str,
 }
 
@@ -84,45 +172,33 @@ impl Parser<'_> {
         self.skip_ws();
         self.s.get(self.i).copied()
     }
-    fn sum(&mut self) -> Result<f64, String> {
-        let mut v = self.product()?;
+    /// Left-associative binary operators of one precedence level over `operand`.
+    fn binary(
+        &mut self,
+        ops: [(u8, Op); 2],
+        operand: fn(&mut Self) -> Result<Node, String>,
+    ) -> Result<Node, String> {
+        let mut v = operand(self)?;
         while let Some(c) = self.peek() {
-            match c {
-                b'+' => {
-                    self.i += 1;
-                    v += self.product()?
-                }
-                b'-' => {
-                    self.i += 1;
-                    v -= self.product()?
-                }
-                _ => break,
-            }
+            let Some(&(_, op)) = ops.iter().find(|(sym, _)| *sym == c) else {
+                break;
+            };
+            self.i += 1;
+            v = Node::Bin(op, Box::new(v), Box::new(operand(self)?));
         }
         Ok(v)
     }
-    fn product(&mut self) -> Result<f64, String> {
-        let mut v = self.unary()?;
-        while let Some(c) = self.peek() {
-            match c {
-                b'*' => {
-                    self.i += 1;
-                    v *= self.unary()?
-                }
-                b'/' => {
-                    self.i += 1;
-                    v /= self.unary()?
-                }
-                _ => break,
-            }
-        }
-        Ok(v)
+    fn sum(&mut self) -> Result<Node, String> {
+        self.binary([(b'+', Op::Add), (b'-', Op::Sub)], Self::product)
     }
-    fn unary(&mut self) -> Result<f64, String> {
+    fn product(&mut self) -> Result<Node, String> {
+        self.binary([(b'*', Op::Mul), (b'/', Op::Div)], Self::unary)
+    }
+    fn unary(&mut self) -> Result<Node, String> {
         match self.peek() {
             Some(b'-') => {
                 self.i += 1;
-                Ok(-self.unary()?)
+                Ok(Node::Neg(Box::new(self.unary()?)))
             }
             Some(b'+') => {
                 self.i += 1;
@@ -131,16 +207,16 @@ impl Parser<'_> {
             _ => self.power(),
         }
     }
-    fn power(&mut self) -> Result<f64, String> {
+    fn power(&mut self) -> Result<Node, String> {
         let base = self.atom()?;
         if self.peek() == Some(b'^') {
             self.i += 1;
             let exp = self.unary()?;
-            return Ok(base.powf(exp));
+            return Ok(Node::Bin(Op::Pow, Box::new(base), Box::new(exp)));
         }
         Ok(base)
     }
-    fn atom(&mut self) -> Result<f64, String> {
+    fn atom(&mut self) -> Result<Node, String> {
         match self.peek() {
             Some(b'(') => {
                 self.i += 1;
@@ -156,7 +232,7 @@ impl Parser<'_> {
             _ => Err(self.err("a number, a parameter name or '('")),
         }
     }
-    fn number(&mut self) -> Result<f64, String> {
+    fn number(&mut self) -> Result<Node, String> {
         let start = self.i;
         while self.i < self.s.len() {
             let c = self.s[self.i];
@@ -170,12 +246,12 @@ impl Parser<'_> {
             }
         }
         let lit = &self.text[start..self.i];
-        lit.parse::<f64>().map_err(|_| {
+        lit.parse::<f64>().map(Node::Num).map_err(|_| {
             self.i = start;
             self.err("a valid number")
         })
     }
-    fn name(&mut self) -> Result<f64, String> {
+    fn name(&mut self) -> Result<Node, String> {
         let start = self.i;
         while self.i < self.s.len()
             && (self.s[self.i].is_ascii_alphanumeric() || self.s[self.i] == b'_')
@@ -183,13 +259,21 @@ impl Parser<'_> {
             self.i += 1;
         }
         let name = &self.text[start..self.i];
-        if FUNCS.contains(&name) {
-            return self.call(name);
+        if let Some(f) = FUNCS.iter().find(|f| **f == name) {
+            return self.call(f);
+        }
+        if let Some(k) = self.vars.iter().position(|v| *v == name) {
+            return Ok(Node::Var(k));
         }
         match name {
-            "pi" => Ok(std::f64::consts::PI),
-            _ => self.scope.get(name).copied().ok_or_else(|| {
-                let known: Vec<&str> = self.scope.keys().map(|k| k.as_str()).collect();
+            "pi" => Ok(Node::Num(std::f64::consts::PI)),
+            _ => self.scope.get(name).map(|v| Node::Num(*v)).ok_or_else(|| {
+                let known: Vec<&str> = self
+                    .vars
+                    .iter()
+                    .copied()
+                    .chain(self.scope.keys().map(|k| k.as_str()))
+                    .collect();
                 format!(
                     "in expression '{}': unknown parameter '{}'{}",
                     self.text,
@@ -199,7 +283,7 @@ impl Parser<'_> {
             }),
         }
     }
-    fn call(&mut self, f: &str) -> Result<f64, String> {
+    fn call(&mut self, f: &'static str) -> Result<Node, String> {
         if self.peek() != Some(b'(') {
             return Err(self.err(&format!("'(' after {f}")));
         }
@@ -224,20 +308,7 @@ impl Parser<'_> {
                 self.text
             ));
         }
-        let a = args[0];
-        Ok(match f {
-            "sqrt" => a.sqrt(),
-            "exp" => a.exp(),
-            "ln" => a.ln(),
-            "log10" => a.log10(),
-            "sin" => a.sin(),
-            "cos" => a.cos(),
-            "tan" => a.tan(),
-            "abs" => a.abs(),
-            "min" => a.min(args[1]),
-            "max" => a.max(args[1]),
-            _ => a.powf(args[1]),
-        })
+        Ok(Node::Call(f, args))
     }
 }
 
@@ -277,6 +348,22 @@ mod tests {
         assert!(e.contains("expected ')'"), "{e}");
         assert!(eval("", &s).is_err());
         assert!(eval("2 3", &s).is_err());
+    }
+
+    #[test]
+    fn variables_are_read_at_each_evaluation() {
+        let s = scope();
+        let e = Expr::parse("u1 * sqrt(abs(u2)) / M + sign(u2)", &["u1", "u2"], &s).unwrap();
+        assert_eq!(e.eval(&[2.0, -16.0]), 2.0 * 4.0 / 20.0 - 1.0);
+        assert_eq!(e.eval(&[1.0, 0.0]), 0.0);
+        assert_eq!(
+            Expr::parse("max(u, 0) 1 bar", &["u"], &s)
+                .unwrap()
+                .eval(&[3.0]),
+            3e5
+        );
+        let err = Expr::parse("u3", &["u1", "u2"], &s).unwrap_err();
+        assert!(err.contains("unknown parameter 'u3'") && err.contains("did you mean 'u1'"));
     }
 
     #[test]

@@ -2,7 +2,7 @@
 //! against the model-level parameters, with defaults, range checks and clear errors.
 
 use crate::diagram::ParamValue;
-use crate::expr::{eval, Scope};
+use crate::expr::{eval, Expr, Scope};
 use indexmap::IndexMap;
 use std::cell::RefCell;
 
@@ -213,6 +213,19 @@ impl<'a> Params<'a> {
             Some(ParamValue::Text(t)) => Ok(t.clone()),
             Some(_) => Err(ParamError::new(name, "expected text")),
         }
+    }
+
+    /// An expression of the variables `vars` (a block's inputs) and the model's
+    /// parameters, parsed once.
+    pub fn expression(
+        &self,
+        name: &str,
+        default: &str,
+        vars: &[&str],
+        description: &str,
+    ) -> ParamResult<Expr> {
+        let text = self.text(name, default, description)?;
+        Expr::parse(&text, vars, self.scope).map_err(|e| ParamError::new(name, e))
     }
 
     /// One of a fixed set of words.

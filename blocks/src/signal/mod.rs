@@ -1,12 +1,15 @@
-//! Signal and math blocks: gain, sum, product, abs, sign, static nonlinearities,
+//! Signal and math blocks: gain, sum, product, abs, sign, math functions, switches,
+//! static nonlinearities,
 //! stateful nonlinearities (rate limiter, backlash, relay), lookup tables, and the
 //! delay/sampling blocks (transport delay, zero-order hold, unit delay).
 
 pub mod common;
 pub mod delay;
+pub mod function;
 pub mod lookup;
 pub mod math;
 pub mod nonlinear;
+pub mod switch;
 
 pub use delay::{TransportDelay, UnitDelay, Zoh};
 pub use lookup::{Lookup1d, Lookup2d};
@@ -18,7 +21,7 @@ use servoscope_engine::{BlockKind, Registry};
 
 /// Adds the signal kinds to `r`.
 pub fn register(r: &mut Registry) {
-    let kinds: [(&'static str, &'static str, BuildFn); 17] = [
+    let kinds: [(&'static str, &'static str, BuildFn); 19] = [
         ("gain", "y = k u", math::build_gain),
         (
             "sum",
@@ -31,6 +34,16 @@ pub fn register(r: &mut Registry) {
             math::build_product,
         ),
         ("abs", "y = |u|", math::build_abs),
+        (
+            "math",
+            "y = an expression of the inputs (sqrt, abs, sign, min, max, exp, ...)",
+            function::build,
+        ),
+        (
+            "switch",
+            "y = the input selected by a parameter or a control input",
+            switch::build,
+        ),
         (
             "sign",
             "y = sign(u), optional dead band or smoothing",
