@@ -3,6 +3,7 @@
 use crate::values::{self, Assignment};
 use clap::{Args, Parser, Subcommand};
 use servoscope_analysis::io::ColumnMap;
+use servoscope_analysis::sweep::{Dist, Shard};
 use servoscope_engine::effect::Effect;
 use std::path::PathBuf;
 
@@ -41,6 +42,9 @@ pub enum Command {
         /// One kind only (e.g. cylinder).
         kind: Option<String>,
     },
+    /// Sweep parameters over a grid or Monte Carlo samples: one row of metrics per run;
+    /// `sweep run PLAN --shard I/N` and `sweep merge PLAN PARTS` split it over a cluster.
+    Sweep(SweepArgs),
     /// Linearise a model at rest (or at given inputs) and print its Bode response.
     Bode(BodeArgs),
     /// ARX identification: fit y(k) from past outputs and inputs on one record,
@@ -250,4 +254,74 @@ pub struct RunArgs {
     /// Extra signals to record, as block.port.
     #[arg(long)]
     pub probe: Vec<String>,
+}
+
+#[derive(Args, Debug)]
+#[command(args_conflicts_with_subcommands = true)]
+pub struct SweepArgs {
+    #[command(subcommand)]
+    pub action: Option<SweepAction>,
+    #[command(flatten)]
+    pub new: NewSweepArgs,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum SweepAction {
+    /// Run a plan, or its shard: --shard I/N, else the Slurm array task or Kubernetes
+    /// indexed job this process is.
+    Run {
+        plan: PathBuf,
+        #[arg(long, value_parser = |s: &str| Shard::parse(s).map_err(|e| e.to_string()))]
+        shard: Option<Shard>,
+        /// Number of shards of a Kubernetes indexed job (JOB_COMPLETION_INDEX).
+        #[arg(long)]
+        shards: Option<usize>,
+        /// The table (CSV) of this shard's runs.
+        #[arg(long, short)]
+        out: PathBuf,
+        /// Folder for each run's trace.
+        #[arg(long)]
+        traces: Option<PathBuf>,
+    },
+    /// Merge the shards' tables: every run of the plan exactly once, in run order.
+    Merge {
+        plan: PathBuf,
+        #[arg(required = true, num_args = 1..)]
+        parts: Vec<PathBuf>,
+        #[arg(long, short)]
+        out: PathBuf,
+    },
+}
+
+#[derive(Args, Debug)]
+pub struct NewSweepArgs {
+    pub model: Option<PathBuf>,
+    /// Grid axes: 'beta=0.8e9..1.4e9:7,M=18..24:4' (every combination).
+    #[arg(long)]
+    pub grid: Option<String>,
+    /// Number of Monte Carlo runs (with --dist).
+    #[arg(long)]
+    pub samples: Option<usize>,
+    /// A parameter's law: 'beta=normal(1.2e9,5%)' or 'Cd=uniform(0.6,0.7)'.
+    #[arg(long = "dist", value_parser = |s: &str| Dist::parse(s).map_err(|e| e.to_string()))]
+    pub dist: Vec<(String, Dist)>,
+    /// Seed of the Monte Carlo streams (run i draws from stream i).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    #[command(flatten)]
+    pub data: DataArgs,
+    #[command(flatten)]
+    pub sim: SimArgs,
+    /// End time (s) when no data sets the span.
+    #[arg(long)]
+    pub t_end: Option<f64>,
+    /// The table (CSV): one row per run and experiment.
+    #[arg(long, short)]
+    pub out: Option<PathBuf>,
+    /// Folder for each run's trace.
+    #[arg(long)]
+    pub traces: Option<PathBuf>,
+    /// Write the run list here instead of running it.
+    #[arg(long)]
+    pub plan: Option<PathBuf>,
 }

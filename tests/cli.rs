@@ -3,22 +3,8 @@
 
 mod common;
 
-use common::root;
+use common::{root, servoscope};
 use std::path::Path;
-use std::process::Command;
-
-fn servoscope(args: &[&str], dir: &Path) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_servoscope"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("runs");
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into(),
-        String::from_utf8_lossy(&out.stderr).into(),
-    )
-}
 
 fn model() -> String {
     root().join("models/ddv_actuator.ron").display().to_string()

@@ -17,6 +17,7 @@ pub mod linearize;
 pub mod metrics;
 pub mod regions;
 pub mod report;
+pub mod sweep;
 pub mod synth;
 pub mod whiteness;
 

@@ -13,6 +13,7 @@ mod fit;
 mod fmu;
 mod report;
 mod run;
+mod sweep;
 
 use crate::args::{Cli, Command};
 use servoscope_engine::Result;
@@ -27,6 +28,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         Command::Effects => diagnose::list_effects(),
         Command::Blocks { kind } => blocks::blocks(kind.as_deref()),
         Command::Arx(a) => arx::arx(&a),
+        Command::Sweep(a) => sweep::sweep(a),
         Command::Bode(a) => bode::bode(&a),
         Command::Diagnose(a) => diagnose::diagnose(&a),
         Command::Apply(a) => diagnose::apply(&a),

@@ -4,6 +4,20 @@
 use servoscope_engine::Model;
 use std::path::{Path, PathBuf};
 
+/// Runs the CLI in `dir`: whether it succeeded, its stdout and its stderr.
+pub fn servoscope(args: &[&str], dir: &Path) -> (bool, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_servoscope"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("runs");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
+}
+
 pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }

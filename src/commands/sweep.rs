@@ -1,0 +1,178 @@
+//! `servoscope sweep`: plan a grid or Monte Carlo study, run it (whole or one shard),
+//! merge the shards.
+
+use super::common::{experiments_for, guard_output, load_model, progress_bar, registry, settings};
+use crate::args::{DataArgs, NewSweepArgs, SimArgs, SweepAction, SweepArgs};
+use servoscope_analysis::sweep::{grid, merge, samples, Plan, Shard, Study, Table};
+use servoscope_engine::{Error, Result};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+pub fn sweep(a: SweepArgs) -> Result<()> {
+    match a.action {
+        Some(SweepAction::Run {
+            plan,
+            shard,
+            shards,
+            out,
+            traces,
+        }) => {
+            let shard = match shard {
+                Some(s) => s,
+                None => Shard::from_env(|k| std::env::var(k).ok(), shards)?.unwrap_or(Shard::WHOLE),
+            };
+            guard_output(&plan, &out)?;
+            execute(&Plan::load(&plan)?, shard, &out, traces.as_deref())
+        }
+        Some(SweepAction::Merge { plan, parts, out }) => merge_parts(&plan, &parts, &out),
+        None => new_sweep(a.new),
+    }
+}
+
+fn new_sweep(a: NewSweepArgs) -> Result<()> {
+    let model = a.model.clone().ok_or_else(|| {
+        Error::Usage("sweep needs a model: servoscope sweep MODEL --grid ... -o table.csv".into())
+    })?;
+    let plan = plan(&model, &a)?;
+    match (&a.plan, &a.out) {
+        (Some(path), _) => {
+            guard_output(&model, path)?;
+            plan.save(path)?;
+            println!("{}: {} runs planned", path.display(), plan.runs.len());
+            Ok(())
+        }
+        (None, Some(out)) => {
+            guard_output(&model, out)?;
+            execute(&plan, Shard::WHOLE, out, a.traces.as_deref())
+        }
+        (None, None) => Err(Error::Usage(
+            "sweep writes a table (-o table.csv) or a plan (--plan plan.json)".into(),
+        )),
+    }
+}
+
+/// The run list of the arguments, with the paths made absolute so that a cluster
+/// task anywhere reads the same files.
+fn plan(model: &Path, a: &NewSweepArgs) -> Result<Plan> {
+    let (parameters, runs) = match (&a.grid, a.samples) {
+        (Some(g), None) if a.dist.is_empty() => grid(g)?,
+        (None, Some(n)) if !a.dist.is_empty() => (
+            a.dist.iter().map(|(name, _)| name.clone()).collect(),
+            samples(n, a.seed, &a.dist),
+        ),
+        _ => {
+            return Err(Error::Usage(
+                "sweep takes either --grid, or --samples N with --dist".into(),
+            ))
+        }
+    };
+    let absolute = |p: &Path| -> Result<PathBuf> {
+        std::path::absolute(p).map_err(|e| Error::Usage(format!("{}: {e}", p.display())))
+    };
+    Ok(Plan {
+        model: absolute(model)?,
+        parameters,
+        runs,
+        set: a
+            .sim
+            .set
+            .iter()
+            .map(|s| (s.name.clone(), s.value))
+            .collect(),
+        data: a
+            .data
+            .data
+            .iter()
+            .map(|p| absolute(p))
+            .collect::<Result<_>>()?,
+        suite: a.data.suite.as_deref().map(absolute).transpose()?,
+        maps: a.data.map.iter().map(|m| m.to_string()).collect(),
+        select: a.data.runs.clone(),
+        t_end: a.t_end,
+        solver: a.sim.solver.clone(),
+        dt: a.sim.dt,
+        rtol: a.sim.rtol,
+    })
+}
+
+/// Runs the shard's runs of `plan` and writes their table.
+fn execute(plan: &Plan, shard: Shard, out: &Path, traces: Option<&Path>) -> Result<()> {
+    let model = load_model(&plan.model)?;
+    let data = DataArgs {
+        data: plan.data.clone(),
+        suite: plan.suite.clone(),
+        map: plan.maps.iter().map(|m| m.parse()).collect::<Result<_>>()?,
+        runs: plan.select.clone(),
+    };
+    let exps = experiments_for(&model, &data)?;
+    let sim = settings(
+        &model,
+        &SimArgs {
+            solver: plan.solver.clone(),
+            dt: plan.dt,
+            rtol: plan.rtol,
+            ..SimArgs::default()
+        },
+    );
+    if let Some(dir) = traces {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| Error::Usage(format!("{}: cannot create: {e}", dir.display())))?;
+    }
+    let n = shard.runs(plan.runs.len()).len();
+    let bar = progress_bar("sweep");
+    let finished = AtomicUsize::new(0);
+    let done = || {
+        let k = finished.fetch_add(1, Ordering::Relaxed) + 1;
+        if let Some(b) = &bar {
+            b.set_position((1000 * k / n.max(1)) as u64);
+        }
+    };
+    let registry = registry();
+    let study = Study {
+        plan,
+        model: &model,
+        registry: &registry,
+        experiments: &exps,
+        sim: &sim,
+    };
+    let table = study.run(shard, traces, &done)?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    table.write(out)?;
+    let failed = table
+        .rows
+        .iter()
+        .filter(|r| r[plan.parameters.len() + 2] != "ok")
+        .count();
+    eprintln!(
+        "{}: {n} runs{}",
+        out.display(),
+        if failed > 0 {
+            format!(", {failed} rows failed (see status)")
+        } else {
+            String::new()
+        }
+    );
+    Ok(())
+}
+
+fn merge_parts(plan: &Path, parts: &[PathBuf], out: &Path) -> Result<()> {
+    for input in parts.iter().map(|p| p.as_path()).chain([plan]) {
+        guard_output(input, out)?;
+    }
+    let plan = Plan::load(plan)?;
+    let tables = parts
+        .iter()
+        .map(|p| Ok((p.display().to_string(), Table::read(p)?)))
+        .collect::<Result<Vec<_>>>()?;
+    let merged = merge(&plan, &tables)?;
+    merged.write(out)?;
+    eprintln!(
+        "{}: {} runs from {} parts",
+        out.display(),
+        plan.runs.len(),
+        parts.len()
+    );
+    Ok(())
+}
