@@ -5,7 +5,6 @@
 use servoscope_analysis::io::ColumnMap;
 use servoscope_engine::effect::Effect;
 use servoscope_engine::expr::{eval, Scope};
-use servoscope_engine::suggest::did_you_mean;
 
 /// `NAME=VALUE`: a parameter override (`--set`) or an inport value (`--at`); the value is
 /// SI or an expression with a unit (`1000 psi`).
@@ -45,15 +44,7 @@ pub fn column_map(text: &str) -> Result<ColumnMap, String> {
 
 /// An effect id of the catalog.
 pub fn effect(id: &str) -> Result<Effect, String> {
-    let catalog = servoscope_blocks::effects::catalog();
-    catalog.iter().find(|e| e.id == id).copied().ok_or_else(|| {
-        let ids: Vec<&str> = catalog.iter().map(|e| e.id).collect();
-        format!(
-            "unknown effect '{id}'{} (effects: {})",
-            did_you_mean(id, ids.iter().copied()),
-            ids.join(", ")
-        )
-    })
+    servoscope_blocks::effects::find_effect(id)
 }
 
 #[cfg(test)]

@@ -262,6 +262,43 @@ pub fn run_experiment(
     run_compiled(&mut compiled, &exp.table, sim, &[], &mut |_| true)
 }
 
+/// Simulates `model` with `overrides` (SI) as `servoscope run` does: over `exp`'s data
+/// when given (with the experiment's own parameter values where `overrides` has none),
+/// outputs at its time stamps; else from 0 to `t_end` (the model's end time when `None`)
+/// with every inport at its default. `progress` gets the fraction done and may cancel.
+#[allow(clippy::too_many_arguments)]
+pub fn run_model(
+    model: &Model,
+    registry: &Registry,
+    overrides: &Scope,
+    exp: Option<&Experiment>,
+    sim: &Simulation,
+    t_end: Option<f64>,
+    probes: &[String],
+    progress: &mut dyn FnMut(f64) -> bool,
+) -> Result<Trace> {
+    let mut sets = overrides.clone();
+    if let Some(e) = exp {
+        for (k, v) in &e.overrides {
+            sets.entry(k.clone()).or_insert(*v);
+        }
+    }
+    let mut compiled = model.compile(registry, &sets)?;
+    match exp {
+        Some(e) => run_compiled(&mut compiled, &e.table, sim, probes, progress),
+        None => {
+            let spec = RunSpec {
+                t_start: 0.0,
+                t_end: t_end.unwrap_or(sim.t_end),
+                probes: probes.to_vec(),
+                ..RunSpec::default()
+            };
+            let mut inputs = Inputs::none(&compiled);
+            simulate(&mut compiled, sim, &mut inputs, &spec, progress)
+        }
+    }
+}
+
 /// Runs a compiled model over a table's time span and stamps.
 pub fn run_compiled(
     compiled: &mut Compiled,

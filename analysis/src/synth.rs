@@ -5,8 +5,9 @@
 use crate::experiment::{run_compiled, Experiment};
 use crate::io::Table;
 use indexmap::IndexMap;
-use servoscope_engine::diagram::Simulation;
-use servoscope_engine::error::Result;
+use servoscope_engine::diagram::{set_parameters_si, Simulation};
+use servoscope_engine::effect::Effect;
+use servoscope_engine::error::{Error, Result};
 use servoscope_engine::expr::Scope;
 use servoscope_engine::registry::Registry;
 use servoscope_engine::Model;
@@ -117,6 +118,61 @@ pub fn synthesize(
         table,
         overrides: Scope::new(),
     })
+}
+
+/// The reference model (docs/reference_actuator.md), embedded so that demos need no files.
+pub const DDV_MODEL: &str = include_str!("../../models/ddv_actuator.ron");
+
+/// The hidden truth of the demo rig: LuGre friction on the piston and a softer oil.
+pub const DEMO_HIDDEN_EFFECT: &str = "lugre_friction";
+pub const DEMO_HIDDEN_BLOCK: &str = "piston";
+pub const DEMO_HIDDEN_VALUES: [(&str, f64); 5] = [
+    ("piston_sigma0", 2e6),
+    ("piston_Fc", 150.0),
+    ("piston_Fs", 260.0),
+    ("piston_vs", 0.004),
+    ("beta", 1.0e9),
+];
+
+/// The demo rig: `model` with `hidden` (the catalog's [`DEMO_HIDDEN_EFFECT`]) on
+/// [`DEMO_HIDDEN_BLOCK`] and the [`DEMO_HIDDEN_VALUES`].
+pub fn demo_truth(model: &Model, hidden: &Effect) -> Result<Model> {
+    let mut truth = hidden
+        .apply(&model.diagram, DEMO_HIDDEN_BLOCK)
+        .map_err(Error::Usage)?;
+    let values: Scope = DEMO_HIDDEN_VALUES
+        .iter()
+        .map(|(k, v)| (k.to_string(), *v))
+        .collect();
+    set_parameters_si(&mut truth, &values);
+    Ok(Model::from_diagram(truth))
+}
+
+/// Measurements of the reference experiments `names` on `truth` with the
+/// [`REFERENCE_NOISE`], the k-th seeded with 1000 + k (the demo's data).
+pub fn reference_measurements(
+    truth: &Model,
+    registry: &Registry,
+    names: &[&str],
+    sim: &Simulation,
+) -> Result<Vec<Experiment>> {
+    names
+        .iter()
+        .enumerate()
+        .map(|(k, name)| {
+            let inputs = reference_inputs(name)
+                .ok_or_else(|| Error::Usage(format!("no reference experiment {name}")))?;
+            synthesize(
+                truth,
+                registry,
+                &Scope::new(),
+                &inputs,
+                &REFERENCE_NOISE,
+                1000 + k as u64,
+                sim,
+            )
+        })
+        .collect()
 }
 
 /// The measurement noise of the reference experiments.

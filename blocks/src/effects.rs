@@ -229,6 +229,18 @@ pub fn effect(id: &str) -> Option<Effect> {
     catalog().into_iter().find(|e| e.id == id)
 }
 
+/// The effect with this id, or a one-line error suggesting a close id and listing them all.
+pub fn find_effect(id: &str) -> Result<Effect, String> {
+    effect(id).ok_or_else(|| {
+        let ids: Vec<&str> = CATALOG.iter().map(|e| e.id).collect();
+        format!(
+            "unknown effect '{id}'{} (effects: {})",
+            servoscope_engine::suggest::did_you_mean(id, ids.iter().copied()),
+            ids.join(", ")
+        )
+    })
+}
+
 /// A quantity parameter of a block as written (text), or its default.
 fn quantity_param(d: &Diagram, block: &str, name: &str, default: &str) -> String {
     match d.blocks[block].params.get(name) {

@@ -246,6 +246,29 @@ impl Default for Simulation {
     }
 }
 
+impl Simulation {
+    /// These settings with a solver, step and relative tolerance given on a command line
+    /// or in a call; `None` keeps the setting.
+    pub fn overridden(
+        &self,
+        solver: Option<&str>,
+        dt: Option<f64>,
+        rtol: Option<f64>,
+    ) -> Simulation {
+        let mut sim = self.clone();
+        if let Some(s) = solver {
+            sim.solver = s.to_string();
+        }
+        if dt.is_some() {
+            sim.dt = dt;
+        }
+        if let Some(r) = rtol {
+            sim.rtol = r;
+        }
+        sim
+    }
+}
+
 impl Diagram {
     /// Splits `block.port` into its two parts; a bare name is a root inport.
     pub fn split_port(path: &str) -> (&str, Option<&str>) {

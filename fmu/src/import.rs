@@ -18,6 +18,14 @@ use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, OnceLock, Weak};
 
+/// The block library with the `fmu` block (co-simulation FMUs as blocks): what the
+/// front ends load models with.
+pub fn full_registry() -> Registry {
+    let mut r = servoscope_blocks::registry();
+    register(&mut r);
+    r
+}
+
 /// Adds the `fmu` block kind to a registry.
 pub fn register(r: &mut Registry) {
     r.add(BlockKind {

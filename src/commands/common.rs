@@ -16,9 +16,7 @@ use std::time::Instant;
 
 /// The block library and the `fmu` block (co-simulation FMUs as blocks).
 pub fn registry() -> Registry {
-    let mut r = servoscope_blocks::registry();
-    servoscope_fmu::import::register(&mut r);
-    r
+    servoscope_fmu::import::full_registry()
 }
 
 pub fn load_model(path: &Path) -> Result<Model> {
@@ -32,17 +30,10 @@ pub fn overrides(a: &SimArgs) -> Scope {
 
 /// The model's simulation settings with the command-line overrides.
 pub fn settings(model: &Model, a: &SimArgs) -> Simulation {
-    let mut sim = model.diagram.simulation.clone();
-    if let Some(s) = &a.solver {
-        sim.solver = s.clone();
-    }
-    if a.dt.is_some() {
-        sim.dt = a.dt;
-    }
-    if let Some(r) = a.rtol {
-        sim.rtol = r;
-    }
-    sim
+    model
+        .diagram
+        .simulation
+        .overridden(a.solver.as_deref(), a.dt, a.rtol)
 }
 
 /// Every experiment named by `--data` or `--suite`, those of `--runs` when given.
@@ -135,18 +126,11 @@ pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
 
 /// Refuses an output path that is the input model (checked before any work).
 pub fn guard_output(input: &Path, out: &Path) -> Result<()> {
-    if same_file(input, out) {
+    if servoscope_engine::atomic_file::same_file(input, out) {
         return Err(Error::Usage(format!(
             "{}: refusing to overwrite the input model; choose another -o",
             out.display()
         )));
     }
     Ok(())
-}
-
-fn same_file(a: &Path, b: &Path) -> bool {
-    match (a.canonicalize(), b.canonicalize()) {
-        (Ok(x), Ok(y)) => x == y,
-        _ => false,
-    }
 }

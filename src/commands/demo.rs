@@ -12,29 +12,16 @@ use servoscope_analysis::io::write_table;
 use servoscope_analysis::regions::{comparison_regions, RegionPolicy};
 use servoscope_analysis::report::diagnosis_report;
 use servoscope_analysis::synth::{
-    reference_inputs, synthesize, REFERENCE_EXPERIMENTS, REFERENCE_NOISE,
+    demo_truth, reference_measurements, DDV_MODEL, DEMO_HIDDEN_EFFECT, DEMO_HIDDEN_VALUES,
+    REFERENCE_EXPERIMENTS,
 };
 use servoscope_analysis::{compare, diagnose, DiagnoseOptions};
 use servoscope_blocks::effects::{catalog, effect};
-use servoscope_engine::diagram::set_parameters_si;
 use servoscope_engine::effect::version_label;
 use servoscope_engine::expr::Scope;
 use servoscope_engine::Model;
 use servoscope_engine::{Error, Result};
 use std::path::Path;
-
-/// The reference model, embedded so that the demo needs no files.
-pub const DDV_MODEL: &str = include_str!("../../models/ddv_actuator.ron");
-
-/// The hidden truth of the demo rig: LuGre friction on the piston and a softer oil.
-const HIDDEN_EFFECT: &str = "lugre_friction";
-const HIDDEN: [(&str, f64); 5] = [
-    ("piston_sigma0", 2e6),
-    ("piston_Fc", 150.0),
-    ("piston_Fs", 260.0),
-    ("piston_vs", 0.004),
-    ("beta", 1.0e9),
-];
 
 pub fn demo(out: &Path) -> Result<()> {
     std::fs::create_dir_all(out.join("data"))
@@ -44,36 +31,19 @@ pub fn demo(out: &Path) -> Result<()> {
     let sim = model.diagram.simulation.clone();
 
     println!("1. The rig: the reference DDV actuator with a hidden effect the model lacks.");
-    let hidden = effect(HIDDEN_EFFECT)
+    let hidden = effect(DEMO_HIDDEN_EFFECT)
         .ok_or_else(|| Error::Usage("catalog lacks the demo effect".into()))?;
-    let mut truth_d = hidden
-        .apply(&model.diagram, "piston")
-        .map_err(Error::Usage)?;
-    let truth_values: Scope = HIDDEN.iter().map(|(k, v)| (k.to_string(), *v)).collect();
-    set_parameters_si(&mut truth_d, &truth_values);
-    let truth = Model::from_diagram(truth_d);
-    let mut exps = Vec::new();
-    for (k, name) in REFERENCE_EXPERIMENTS.iter().enumerate() {
-        let inputs = reference_inputs(name)
-            .ok_or_else(|| Error::Usage(format!("no reference experiment {name}")))?;
-        let e = synthesize(
-            &truth,
-            &reg,
-            &Scope::new(),
-            &inputs,
-            &REFERENCE_NOISE,
-            1000 + k as u64,
-            &sim,
-        )?;
+    let truth = demo_truth(&model, &hidden)?;
+    let exps = reference_measurements(&truth, &reg, &REFERENCE_EXPERIMENTS, &sim)?;
+    for e in &exps {
         let names: Vec<&str> = e.table.columns.keys().map(|s| s.as_str()).collect();
         let cols: Vec<&[f64]> = e.table.columns.values().map(|v| v.as_slice()).collect();
         write_table(
-            &out.join("data").join(format!("{name}.csv")),
+            &out.join("data").join(&e.table.source),
             &names,
             &e.table.time,
             &cols,
         )?;
-        exps.push(e);
     }
     println!(
         "   measured six experiments -> {}",
@@ -121,8 +91,8 @@ pub fn demo(out: &Path) -> Result<()> {
         println!("     {label:<30} {:8.4} %", 100.0 * e);
     }
     println!(
-        "   hidden truth: {HIDDEN_EFFECT} with {}",
-        HIDDEN
+        "   hidden truth: {DEMO_HIDDEN_EFFECT} with {}",
+        DEMO_HIDDEN_VALUES
             .iter()
             .map(|(k, v)| format!("{k} = {v}"))
             .collect::<Vec<_>>()

@@ -2,25 +2,18 @@
 
 use super::common::{experiments_for, load_model, overrides, progress_bar, registry, settings};
 use crate::args::RunArgs;
-use servoscope_analysis::experiment::run_compiled;
+use servoscope_analysis::experiment::run_model;
 use servoscope_analysis::io::csv::write_table;
-use servoscope_engine::{simulate, Error, Inputs, Result, RunSpec, Trace};
+use servoscope_engine::{Error, Result, Trace};
 
 pub fn run(a: &RunArgs) -> Result<()> {
     let model = load_model(&a.model)?;
-    let mut sets = overrides(&a.sim);
     let exps = experiments_for(&model, &a.data)?;
     if exps.len() > 1 {
         return Err(Error::Usage(
             "run takes one data file; use compare for several".into(),
         ));
     }
-    if let Some(e) = exps.first() {
-        for (k, v) in &e.overrides {
-            sets.entry(k.clone()).or_insert(*v);
-        }
-    }
-    let mut compiled = model.compile(&registry(), &sets)?;
     let sim = settings(&model, &a.sim);
     let bar = progress_bar("simulating");
     let mut progress = |f: f64| {
@@ -29,20 +22,16 @@ pub fn run(a: &RunArgs) -> Result<()> {
         }
         true
     };
-    let trace = match exps.first() {
-        Some(e) => run_compiled(&mut compiled, &e.table, &sim, &a.probe, &mut progress)?,
-        None => {
-            let t_end = a.t_end.unwrap_or(sim.t_end);
-            let spec = RunSpec {
-                t_start: 0.0,
-                t_end,
-                probes: a.probe.clone(),
-                ..RunSpec::default()
-            };
-            let mut inputs = Inputs::none(&compiled);
-            simulate(&mut compiled, &sim, &mut inputs, &spec, &mut progress)?
-        }
-    };
+    let trace = run_model(
+        &model,
+        &registry(),
+        &overrides(&a.sim),
+        exps.first(),
+        &sim,
+        a.t_end,
+        &a.probe,
+        &mut progress,
+    )?;
     if let Some(b) = bar {
         b.finish_and_clear();
     }
