@@ -26,6 +26,7 @@ pub mod params;
 pub mod registry;
 pub mod simulate;
 pub mod solver;
+pub mod stop;
 pub mod suggest;
 pub mod trace;
 pub mod units;

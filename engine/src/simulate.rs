@@ -541,12 +541,13 @@ impl<'a> Driver<'a> {
         self.t >= self.t_end - 1e-12 * self.t_end.abs().max(1.0)
     }
 
-    /// Tells `progress` the fraction done every 1 % of the span; it may cancel.
+    /// Tells `progress` the fraction done every 1 % of the span; it may cancel, and so
+    /// may a [`crate::stop::request`].
     fn report_progress(&mut self, progress: &mut dyn FnMut(f64) -> bool) -> Result<(), Error> {
         let span = self.t_end - self.t_start;
         if self.t - self.last_report > 0.01 * span {
             self.last_report = self.t;
-            if !progress((self.t - self.t_start) / span) {
+            if !progress((self.t - self.t_start) / span) || crate::stop::requested() {
                 return Err(SimError::Cancelled { t: self.t }.into());
             }
         }
