@@ -295,7 +295,8 @@ class Model:
         """Calibrates the uncertain parameters (every one with bounds, or `params`) on
         the experiments as ``servoscope fit`` does. Returns the fitted Model (its version
         recorded in its history) and a `FitResult` with estimates, uncertainties and
-        correlations."""
+        correlations. `progress`: True shows a tqdm status line where tqdm is
+        installed, a callable receives status lines. Ctrl-C stops the fit."""
         with status_progress(progress, "fitting") as callback:
             native, fit_text, before, after, correlated = self._native.fit(
                 natives(experiments),
@@ -317,7 +318,8 @@ class Model:
     ):
         """Which catalogued effect the model misses, if any, as ``servoscope diagnose``:
         calibrates, tries the effects (those of `only` when given) on every block they
-        fit and judges them. Returns a `Diagnosis`."""
+        fit and judges them. Returns a `Diagnosis`. `progress` as for `fit`; Ctrl-C
+        stops the diagnosis."""
         from .diagnosis import Diagnosis
 
         with status_progress(progress, "diagnosing") as callback:

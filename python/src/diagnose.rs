@@ -3,7 +3,7 @@
 
 use crate::errors::OrPyErr;
 use crate::model::{model_label, require_data, to_json, PyModel};
-use crate::progress::StatusLines;
+use crate::progress::{interruptible, StatusLines};
 use pyo3::prelude::*;
 use servoscope_analysis::apply::{calibrated_version, candidate_version};
 use servoscope_analysis::experiment::{check_inputs, data_key};
@@ -12,7 +12,7 @@ use servoscope_analysis::report::{diagnosis_report, write_report};
 use servoscope_analysis::{diagnose, DiagnoseOptions, Diagnosis, Experiment};
 use servoscope_blocks::effects::catalog;
 use servoscope_engine::diagram::Simulation;
-use servoscope_engine::{Error, Model};
+use servoscope_engine::Model;
 use servoscope_fmu::import::full_registry;
 use std::path::PathBuf;
 
@@ -39,21 +39,19 @@ impl PyDiagnosis {
             only,
             ..DiagnoseOptions::default()
         };
-        let diagnosis = py
-            .allow_threads(|| -> Result<_, Error> {
-                require_data(&experiments, "diagnose")?;
-                check_inputs(&model, &experiments)?;
-                diagnose(
-                    &model,
-                    &full_registry(),
-                    &catalog(),
-                    &experiments,
-                    sim,
-                    &opts,
-                    &|m: &str| status.line(m),
-                )
-            })
-            .or_py()?;
+        let diagnosis = interruptible(py, || {
+            require_data(&experiments, "diagnose")?;
+            check_inputs(&model, &experiments)?;
+            diagnose(
+                &model,
+                &full_registry(),
+                &catalog(),
+                &experiments,
+                sim,
+                &opts,
+                &|m: &str| status.line(m),
+            )
+        })?;
         Ok(PyDiagnosis {
             diagnosis,
             model,

@@ -4,7 +4,7 @@
 use crate::data::PyExperiment;
 use crate::diagnose::PyDiagnosis;
 use crate::errors::{OrPyErr, UsageError};
-use crate::progress::{SimProgress, StatusLines};
+use crate::progress::{interruptible, SimProgress, StatusLines};
 use crate::settings::{si_values, ParamArg, SimOptions};
 use numpy::PyArray1;
 use pyo3::prelude::*;
@@ -206,16 +206,14 @@ impl PyModel {
         let overrides = options.overrides()?;
         let sim = options.simulation(&self.inner);
         let model = &self.inner;
-        let (cmp, regions) = py
-            .allow_threads(|| -> Result<_, Error> {
-                require_data(&exps, "compare")?;
-                check_inputs(model, &exps)?;
-                let cmp = compare(model, &full_registry(), &overrides, &exps, &sim)?;
-                let inports = model.diagram.inport_names();
-                let regions = comparison_regions(&cmp, &exps, &inports, &RegionPolicy::default());
-                Ok((cmp, regions))
-            })
-            .or_py()?;
+        let (cmp, regions) = interruptible(py, || {
+            require_data(&exps, "compare")?;
+            check_inputs(model, &exps)?;
+            let cmp = compare(model, &full_registry(), &overrides, &exps, &sim)?;
+            let inports = model.diagram.inport_names();
+            let regions = comparison_regions(&cmp, &exps, &inports, &RegionPolicy::default());
+            Ok((cmp, regions))
+        })?;
         Ok((to_json(&cmp)?, to_json(&regions)?))
     }
 
@@ -242,24 +240,22 @@ impl PyModel {
             ..CalibrateOptions::default()
         };
         let model = &self.inner;
-        let cal = py
-            .allow_threads(|| -> Result<_, Error> {
-                require_data(&exps, "fit")?;
-                check_inputs(model, &exps)?;
-                let progress = |it: usize, chi2: f64| {
-                    status.line(&format!("fitting: iteration {it}, chi2 {chi2:.4e}"))
-                };
-                calibrate(
-                    model,
-                    &full_registry(),
-                    &exps,
-                    &sim,
-                    &overrides,
-                    &opts,
-                    &progress,
-                )
-            })
-            .or_py()?;
+        let cal = interruptible(py, || {
+            require_data(&exps, "fit")?;
+            check_inputs(model, &exps)?;
+            let progress = |it: usize, chi2: f64| {
+                status.line(&format!("fitting: iteration {it}, chi2 {chi2:.4e}"))
+            };
+            calibrate(
+                model,
+                &full_registry(),
+                &exps,
+                &sim,
+                &overrides,
+                &opts,
+                &progress,
+            )
+        })?;
         let correlated = cal
             .correlated()
             .into_iter()
@@ -339,7 +335,7 @@ impl PyModel {
         let model = &self.inner;
         let title =
             title.unwrap_or_else(|| format!("{}: model against measurements", model_label(model)));
-        py.allow_threads(|| -> Result<_, Error> {
+        interruptible(py, || {
             require_data(&exps, "report")?;
             check_inputs(model, &exps)?;
             let cmp = compare(model, &full_registry(), &overrides, &exps, &sim)?;
@@ -348,7 +344,6 @@ impl PyModel {
             let frfs = bode_plots(&cmp, &exps, &inports, &Default::default());
             write_report(&path, &comparison_report(&title, &cmp, regions, frfs))
         })
-        .or_py()
     }
 
     fn __repr__(&self) -> String {

@@ -4,6 +4,7 @@
 use crate::data::PyExperiment;
 use crate::errors::OrPyErr;
 use crate::model::PyModel;
+use crate::progress::interruptible;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use servoscope_analysis::synth::{
@@ -55,15 +56,13 @@ pub fn demo_rig(py: Python<'_>, names: Option<Vec<String>>) -> PyResult<Vec<PyEx
             .map(|s| s.to_string())
             .collect()
     });
-    let exps = py
-        .allow_threads(|| -> Result<_, Error> {
-            let model = Model::from_text(DDV_MODEL, "ddv_actuator.ron")?;
-            let hidden = find_effect(DEMO_HIDDEN_EFFECT).map_err(Error::Usage)?;
-            let truth = demo_truth(&model, &hidden)?;
-            let names: Vec<&str> = names.iter().map(String::as_str).collect();
-            reference_measurements(&truth, &full_registry(), &names, &model.diagram.simulation)
-        })
-        .or_py()?;
+    let exps = interruptible(py, || {
+        let model = Model::from_text(DDV_MODEL, "ddv_actuator.ron")?;
+        let hidden = find_effect(DEMO_HIDDEN_EFFECT).map_err(Error::Usage)?;
+        let truth = demo_truth(&model, &hidden)?;
+        let names: Vec<&str> = names.iter().map(String::as_str).collect();
+        reference_measurements(&truth, &full_registry(), &names, &model.diagram.simulation)
+    })?;
     Ok(exps
         .into_iter()
         .map(|inner| PyExperiment { inner })
