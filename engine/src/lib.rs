@@ -27,6 +27,7 @@ pub mod registry;
 pub mod simulate;
 pub mod solver;
 pub mod stability;
+pub mod stop;
 pub mod suggest;
 pub mod trace;
 pub mod units;

@@ -2,29 +2,22 @@
 
 use super::common::{experiments_for, load_model, overrides, progress_bar, registry, settings};
 use crate::args::RunArgs;
-use servoscope_analysis::experiment::{run_table, Stamps};
+use servoscope_analysis::experiment::run_model;
 use servoscope_analysis::io::csv::write_table;
-use servoscope_engine::{simulate, Error, Inputs, Result, RunSpec, Trace};
+use servoscope_engine::{Error, Result, Trace};
 
 pub fn run(a: &RunArgs) -> Result<()> {
     let model = load_model(&a.model)?;
-    let mut sets = overrides(&a.sim);
     let exps = experiments_for(&model, &a.data)?;
     if exps.len() > 1 {
         return Err(Error::Usage(
             "run takes one data file; use compare for several".into(),
         ));
     }
-    if let Some(e) = exps.first() {
-        for (k, v) in &e.overrides {
-            sets.entry(k.clone()).or_insert(*v);
-        }
-    }
-    let mut compiled = model.compile(&registry(), &sets)?;
-    for w in compiled.warnings() {
+    for w in model.compile(&registry(), &overrides(&a.sim))?.warnings() {
         eprintln!("servoscope: warning: {w}");
     }
-    let mut sim = settings(&model, &a.sim);
+    let sim = settings(&model, &a.sim);
     let bar = progress_bar("simulating");
     let mut progress = |f: f64| {
         if let Some(b) = &bar {
@@ -32,39 +25,17 @@ pub fn run(a: &RunArgs) -> Result<()> {
         }
         true
     };
-    let trace = match exps.first() {
-        Some(e) => {
-            // An output interval on the command line wins over the suite's; either
-            // records on that grid rather than at the data's stamps.
-            let stamps = match (a.sim.output_dt, e.output_dt) {
-                (Some(_), _) => Stamps::Interval,
-                (None, Some(h)) => {
-                    sim.output_dt = h;
-                    Stamps::Interval
-                }
-                (None, None) => Stamps::Data,
-            };
-            run_table(
-                &mut compiled,
-                &e.table,
-                &sim,
-                &a.probe,
-                stamps,
-                &mut progress,
-            )?
-        }
-        None => {
-            let t_end = a.t_end.unwrap_or(sim.t_end);
-            let spec = RunSpec {
-                t_start: 0.0,
-                t_end,
-                probes: a.probe.clone(),
-                ..RunSpec::default()
-            };
-            let mut inputs = Inputs::none(&compiled);
-            simulate(&mut compiled, &sim, &mut inputs, &spec, &mut progress)?
-        }
-    };
+    let trace = run_model(
+        &model,
+        &registry(),
+        &overrides(&a.sim),
+        exps.first(),
+        &sim,
+        a.sim.output_dt,
+        a.t_end,
+        &a.probe,
+        &mut progress,
+    )?;
     if let Some(b) = bar {
         b.finish_and_clear();
     }
