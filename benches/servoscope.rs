@@ -438,6 +438,80 @@ fn bench_diagnose() {
     println!("6. diagnose p5_overlap, whole catalog: 2 threads {t2:.1} s (target < 60 s), 1 thread {t1:.1} s: speed-up {:.2}; verdicts {v2} / {v1}", t1 / t2);
 }
 
+/// A Monte Carlo study of the reference actuator's 1 mm step response (0.2 s at 1 kHz):
+/// beta normal(1.2e9, 5 %), Cd uniform(0.6, 0.7).
+fn monte_carlo(n: usize) -> servoscope_analysis::sweep::Plan {
+    use servoscope_analysis::sweep::{samples, Dist, Plan};
+    let dists = [
+        (
+            "beta".to_string(),
+            Dist::parse("beta=normal(1.2e9,5%)").unwrap().1,
+        ),
+        (
+            "Cd".to_string(),
+            Dist::parse("Cd=uniform(0.6,0.7)").unwrap().1,
+        ),
+    ];
+    Plan {
+        inputs: Default::default(),
+        parameters: dists.iter().map(|(k, _)| k.clone()).collect(),
+        runs: samples(n, 1, &dists),
+    }
+}
+
+fn bench_sweep() {
+    use servoscope_analysis::io::Table;
+    use servoscope_analysis::shard::Shard;
+    use servoscope_analysis::sweep::Study;
+    let model = ddv();
+    let reg = servoscope_blocks::registry();
+    let time: Vec<f64> = (0..=200).map(|k| k as f64 * 1e-3).collect();
+    let step: Vec<f64> = time
+        .iter()
+        .map(|&t| if t >= 0.02 { 1e-3 } else { 0.0 })
+        .collect();
+    let table = Table::from_si(
+        "step",
+        time,
+        [("x_cmd".to_string(), step)].into_iter().collect(),
+    );
+    let exps = [Experiment::new("step", table)];
+    let sim = model.diagram.simulation.clone();
+    let run = |n: usize, threads: usize| {
+        let plan = monte_carlo(n);
+        let study = Study {
+            plan: &plan,
+            model: &model,
+            registry: &reg,
+            experiments: &exps,
+            sim: &sim,
+        };
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let t = Instant::now();
+        let rows = pool.install(|| study.run(Shard::WHOLE, None, &|| {}).unwrap().rows.len());
+        assert_eq!(rows, n);
+        t.elapsed().as_secs_f64()
+    };
+    let per_run: Vec<(usize, f64)> = [10, 100, 1000]
+        .iter()
+        .map(|&n| (n, run(n, 2) / n as f64))
+        .collect();
+    let t1 = run(1000, 1);
+    let t2 = per_run[2].1 * 1000.0;
+    let flat: Vec<String> = per_run
+        .iter()
+        .map(|(n, c)| format!("N = {n}: {:.2} ms/run ({:.2})", 1e3 * c, c / per_run[0].1))
+        .collect();
+    println!(
+        "7. Monte Carlo sweep, 1000 step responses: 2 threads {t2:.2} s, 1 thread {t1:.2} s: speed-up {:.2} (target >= 1.8); per run on 2 threads, ratio to N = 10: {}",
+        t1 / t2,
+        flat.join(", ")
+    );
+}
+
 fn main() {
     let only: Vec<String> = std::env::args()
         .skip(1)
@@ -467,5 +541,8 @@ fn main() {
     }
     if want("diagnose") {
         bench_diagnose();
+    }
+    if want("sweep") {
+        bench_sweep();
     }
 }

@@ -3,7 +3,8 @@
 use crate::values::{self, Assignment};
 use clap::{Args, Parser, Subcommand};
 use servoscope_analysis::io::ColumnMap;
-use servoscope_analysis::sweep::{Dist, Shard};
+use servoscope_analysis::shard::Shard;
+use servoscope_analysis::sweep::Dist;
 use servoscope_engine::effect::Effect;
 use std::path::PathBuf;
 
@@ -33,7 +34,9 @@ pub enum Command {
     Run(RunArgs),
     /// Compare a model with measurements: errors per experiment and channel.
     Compare(CompareArgs),
-    /// Calibrate the uncertain parameters (those with bounds) on measurements.
+    /// Calibrate the uncertain parameters (those with bounds) on measurements, from one
+    /// start or many; `fit MODEL --starts K --plan PLAN`, `fit run` and `fit merge` split
+    /// the starts over a cluster.
     Fit(FitArgs),
     /// List the effect catalog.
     Effects,
@@ -50,7 +53,8 @@ pub enum Command {
     /// ARX identification: fit y(k) from past outputs and inputs on one record,
     /// validate on another.
     Arx(ArxArgs),
-    /// Find which physical effect the model is missing.
+    /// Find which physical effect the model is missing; `diagnose MODEL --plan PLAN`,
+    /// `diagnose run PLAN --shard I/N` and `diagnose merge PLAN PARTS` split it over a cluster.
     Diagnose(DiagnoseArgs),
     /// Add an effect to a model and fit it: writes a new model.
     Apply(ApplyArgs),
@@ -132,8 +136,39 @@ pub struct ArxArgs {
 }
 
 #[derive(Args, Debug)]
+#[command(args_conflicts_with_subcommands = true)]
 pub struct DiagnoseArgs {
-    pub model: PathBuf,
+    #[command(subcommand)]
+    pub action: Option<DiagnoseAction>,
+    #[command(flatten)]
+    pub new: NewDiagnoseArgs,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum DiagnoseAction {
+    /// Screen a plan's candidates, or a shard of them: --shard I/N, else the Slurm array
+    /// task or Kubernetes indexed job this process is.
+    Run {
+        plan: PathBuf,
+        #[command(flatten)]
+        shard: ShardArgs,
+        /// The part (JSON) of this shard's screened candidates.
+        #[arg(long, short)]
+        out: PathBuf,
+    },
+    /// Merge the shards' parts (every candidate exactly once) and conclude the diagnosis.
+    Merge {
+        plan: PathBuf,
+        #[arg(required = true, num_args = 1..)]
+        parts: Vec<PathBuf>,
+        #[command(flatten)]
+        out: DiagnosisOutputs,
+    },
+}
+
+#[derive(Args, Debug)]
+pub struct NewDiagnoseArgs {
+    pub model: Option<PathBuf>,
     #[command(flatten)]
     pub data: DataArgs,
     #[command(flatten)]
@@ -141,10 +176,31 @@ pub struct DiagnoseArgs {
     /// Only these effects (comma separated ids).
     #[arg(long, value_delimiter = ',', value_name = "EFFECT", value_parser = values::effect)]
     pub only: Vec<Effect>,
+    #[command(flatten)]
+    pub out: DiagnosisOutputs,
+    /// Baseline and calibrate, then write the plan of the candidates to screen here
+    /// instead of diagnosing (for `diagnose run` shards and `diagnose merge`).
+    #[arg(long)]
+    pub plan: Option<PathBuf>,
+}
+
+/// Where a diagnosis goes besides the terminal.
+#[derive(Args, Debug)]
+pub struct DiagnosisOutputs {
     #[arg(long)]
     pub json: Option<PathBuf>,
     #[arg(long)]
     pub report: Option<PathBuf>,
+}
+
+/// Which shard of a plan this process runs.
+#[derive(Args, Debug)]
+pub struct ShardArgs {
+    #[arg(long, value_parser = |s: &str| Shard::parse(s).map_err(|e| e.to_string()))]
+    pub shard: Option<Shard>,
+    /// Number of shards of a Kubernetes indexed job (JOB_COMPLETION_INDEX).
+    #[arg(long)]
+    pub shards: Option<usize>,
 }
 
 #[derive(Args, Debug)]
@@ -181,8 +237,39 @@ pub struct CompareArgs {
 }
 
 #[derive(Args, Debug)]
+#[command(args_conflicts_with_subcommands = true)]
 pub struct FitArgs {
-    pub model: PathBuf,
+    #[command(subcommand)]
+    pub action: Option<FitAction>,
+    #[command(flatten)]
+    pub new: NewFitArgs,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum FitAction {
+    /// Fit from a plan's starts, or a shard of them: --shard I/N, else the Slurm array
+    /// task or Kubernetes indexed job this process is.
+    Run {
+        plan: PathBuf,
+        #[command(flatten)]
+        shard: ShardArgs,
+        /// The part (JSON) of this shard's fits.
+        #[arg(long, short)]
+        out: PathBuf,
+    },
+    /// Merge the shards' parts (every start exactly once) and finish the best fit.
+    Merge {
+        plan: PathBuf,
+        #[arg(required = true, num_args = 1..)]
+        parts: Vec<PathBuf>,
+        #[command(flatten)]
+        out: FitOutputs,
+    },
+}
+
+#[derive(Args, Debug)]
+pub struct NewFitArgs {
+    pub model: Option<PathBuf>,
     #[command(flatten)]
     pub data: DataArgs,
     #[command(flatten)]
@@ -190,11 +277,30 @@ pub struct FitArgs {
     /// Parameters to fit (default: every parameter with bounds).
     #[arg(long, value_delimiter = ',')]
     pub params: Vec<String>,
+    /// Fit from this many starts (the model's values, then draws over the bounds) and
+    /// keep the best.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    pub starts: u64,
+    /// Seed of the drawn starts (start k draws from stream k).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    #[command(flatten)]
+    pub out: FitOutputs,
+    /// Write the plan of the starts here instead of fitting (for `fit run` shards and
+    /// `fit merge`).
+    #[arg(long)]
+    pub plan: Option<PathBuf>,
+}
+
+/// Where a fit goes besides the terminal.
+#[derive(Args, Debug)]
+pub struct FitOutputs {
     /// Where to write the fitted model (never the input file).
     #[arg(long, short)]
     pub out: Option<PathBuf>,
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// Write an HTML report of the fitted model against the data into this folder.
     #[arg(long)]
     pub report: Option<PathBuf>,
 }
@@ -271,11 +377,8 @@ pub enum SweepAction {
     /// indexed job this process is.
     Run {
         plan: PathBuf,
-        #[arg(long, value_parser = |s: &str| Shard::parse(s).map_err(|e| e.to_string()))]
-        shard: Option<Shard>,
-        /// Number of shards of a Kubernetes indexed job (JOB_COMPLETION_INDEX).
-        #[arg(long)]
-        shards: Option<usize>,
+        #[command(flatten)]
+        shard: ShardArgs,
         /// The table (CSV) of this shard's runs.
         #[arg(long, short)]
         out: PathBuf,

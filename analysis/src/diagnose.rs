@@ -25,12 +25,15 @@ use servoscope_engine::error::{Error, Result};
 use servoscope_engine::expr::Scope;
 use servoscope_engine::registry::Registry;
 use servoscope_engine::Model;
+use std::ops::Range;
 
 mod judge;
 mod noise_floor;
+mod plan;
 
 pub use judge::{Tests, Verdict};
 pub use noise_floor::NoiseFloor;
+pub use plan::{gather, DiagnosisPlan, Fitted, Job, Part, Prepared, Screened};
 
 /// Error figures of one model version.
 #[derive(Clone, Debug, Serialize)]
@@ -193,94 +196,226 @@ pub fn diagnose(
     opts: &DiagnoseOptions,
     progress: &(dyn Fn(&str) + Sync),
 ) -> Result<Diagnosis> {
-    if exps.is_empty() {
-        return Err(Error::Usage("diagnose needs measurements".into()));
-    }
-    let channels = model.diagram.outport_names();
-    let noise: Vec<ChannelNoise> = channels
-        .iter()
-        .filter_map(|c| channel_noise(exps, c))
-        .collect();
-    let run = Run {
-        obj: Objective::new(model, registry, exps, sim, noise_map(exps, &channels)),
-        catalog: catalog
-            .iter()
-            .filter(|e| opts.only.is_empty() || opts.only.iter().any(|o| o == e.id))
-            .copied()
-            .collect(),
-        opts,
-        progress,
-        nominal: model.parameters(&Scope::new())?,
-        sample_period: sample_period(exps),
-    };
-
-    progress("baseline");
-    let baseline = run.baseline()?;
-    progress("calibrating the uncertain parameters");
-    let (mut calibrated, mut cal_diagram) = run.calibrate()?;
-    let n = calibrated.comparison.as_ref().map_or(0, |c| c.n).max(1);
-    let floor = NoiseFloor::new(calibrated.comparison.as_ref(), &noise, calibrated.chi2, n);
-    let mut out = Diagnosis {
-        baseline,
-        calibrated: calibrated.clone(),
-        floor: floor.clone(),
-        noise,
-        candidates: Vec::new(),
-        verdict: "none".into(),
-        summary: String::new(),
-        confidence: None,
-        n_residuals: n,
-        calibrated_diagram: cal_diagram.clone(),
-    };
-    if floor.reached {
-        out.summary = floor.words();
-        return Ok(out);
-    }
-
-    let mut candidates = run.screen(&cal_diagram, calibrated.chi2, n);
-    rank(&mut candidates);
-    run.refine(&mut candidates, calibrated.chi2, &floor);
-    rank(&mut candidates);
-    if let Some(better) = run.recalibrate_warm(&candidates, &cal_diagram, calibrated.chi2)? {
-        progress("a warm re-calibration improves the baseline");
-        (calibrated, cal_diagram) = better;
-    }
-    for c in &mut candidates {
-        c.bic_gain = gain(calibrated.chi2, c, n);
-    }
-    rank(&mut candidates);
-    run.cross_validate(&mut candidates, &cal_diagram, n)?;
-
-    let verdict = Verdict::judge(
-        &mut candidates,
-        &calibrated,
-        &run.catalog,
-        run.sample_period,
-        &out.floor,
-        exps.len() >= 2,
-    );
-    out.calibrated = calibrated;
-    out.calibrated_diagram = cal_diagram;
-    out.verdict = verdict.effect.clone().unwrap_or_else(|| "none".into());
-    out.summary = verdict.summary;
-    out.confidence = verdict.confidence;
-    out.candidates = candidates;
-    Ok(out)
+    let run = Diagnoser::new(model, registry, catalog, exps, sim, opts, progress)?;
+    let prepared = run.prepare()?;
+    let screened = run.screen(&prepared, 0..prepared.jobs.len())?;
+    run.conclude(&prepared, screened)
 }
 
-/// What every phase of one diagnosis shares.
-struct Run<'a> {
+/// A diagnosis in its three stages, for a fan-out: [`Diagnoser::prepare`] (baseline and
+/// calibration), [`Diagnoser::screen`] of any slice of the candidates, and
+/// [`Diagnoser::conclude`] (refinement, cross-validation, verdict). Each stage depends only
+/// on what the one before wrote, so the stages of a sharded run give the unsharded
+/// diagnosis.
+pub struct Diagnoser<'a> {
     obj: Objective<'a>,
     catalog: Vec<Effect>,
     opts: &'a DiagnoseOptions,
     progress: &'a (dyn Fn(&str) + Sync),
+    noise: Vec<ChannelNoise>,
     /// The model's own parameter values (SI).
     nominal: Scope,
     /// The measurements' sample period (s).
     sample_period: f64,
 }
 
-impl Run<'_> {
+impl<'a> Diagnoser<'a> {
+    pub fn new(
+        model: &'a Model,
+        registry: &'a Registry,
+        catalog: &[Effect],
+        exps: &'a [Experiment],
+        sim: &'a Simulation,
+        opts: &'a DiagnoseOptions,
+        progress: &'a (dyn Fn(&str) + Sync),
+    ) -> Result<Self> {
+        if exps.is_empty() {
+            return Err(Error::Usage("diagnose needs measurements".into()));
+        }
+        let channels = model.diagram.outport_names();
+        Ok(Diagnoser {
+            obj: Objective::new(model, registry, exps, sim, noise_map(exps, &channels)),
+            catalog: catalog
+                .iter()
+                .filter(|e| opts.only.is_empty() || opts.only.iter().any(|o| o == e.id))
+                .copied()
+                .collect(),
+            opts,
+            progress,
+            noise: channels
+                .iter()
+                .filter_map(|c| channel_noise(exps, c))
+                .collect(),
+            nominal: model.parameters(&Scope::new())?,
+            sample_period: sample_period(exps),
+        })
+    }
+
+    /// The baseline, the calibration, and the candidates to screen on it (none once the
+    /// calibration explains the data to their noise).
+    pub fn prepare(&self) -> Result<Prepared> {
+        (self.progress)("baseline");
+        let baseline = self.baseline()?;
+        (self.progress)("calibrating the uncertain parameters");
+        let (cal, _) = fit_model(&self.obj, &self.opts.calibrate, &[], None)?;
+        let calibrated = stage(&cal);
+        let n = calibrated.comparison.as_ref().map_or(0, |c| c.n).max(1);
+        let floor = NoiseFloor::new(
+            calibrated.comparison.as_ref(),
+            &self.noise,
+            calibrated.chi2,
+            n,
+        );
+        let cal_diagram = with_values(&self.obj.model.diagram, &cal);
+        let jobs = if floor.reached {
+            Vec::new()
+        } else {
+            self.catalog
+                .iter()
+                .flat_map(|e| {
+                    e.targets(&cal_diagram).into_iter().map(|b| Job {
+                        effect: e.id.to_string(),
+                        block: b,
+                    })
+                })
+                .collect()
+        };
+        Ok(Prepared {
+            baseline: Fitted::of(&baseline),
+            calibrated: Fitted::of(&calibrated),
+            n_residuals: n,
+            jobs,
+            comparisons: baseline.comparison.zip(calibrated.comparison),
+        })
+    }
+
+    /// The candidates `jobs` of `prepared`, each with the effect's own parameters fitted
+    /// on the calibrated model.
+    pub fn screen(&self, prepared: &Prepared, jobs: Range<usize>) -> Result<Vec<Screened>> {
+        let cal = self.calibrated_diagram(prepared);
+        let effects = jobs
+            .clone()
+            .map(|j| {
+                let job = prepared
+                    .jobs
+                    .get(j)
+                    .ok_or_else(|| Error::Usage(format!("the plan has no candidate {j}")))?;
+                self.effect(&job.effect).copied().ok_or_else(|| {
+                    Error::Usage(format!("candidate {j}: no effect '{}' here", job.effect))
+                })
+            })
+            .collect::<Result<Vec<Effect>>>()?;
+        (self.progress)(&format!(
+            "screening {} of {} candidates",
+            jobs.len(),
+            prepared.jobs.len()
+        ));
+        // Local fits from the catalogued starts: screening ranks, refinement decides.
+        let screen_opts = FitOptions {
+            max_iterations: 4,
+            tolerance: 1e-3,
+            refresh: 1,
+            restart: false,
+            ..Default::default()
+        };
+        let n = prepared.n_residuals as f64;
+        Ok(jobs
+            .into_par_iter()
+            .zip(effects.par_iter())
+            .map(|(j, e)| {
+                let b = &prepared.jobs[j].block;
+                let fitted = e.apply(&cal, b).ok().and_then(|d| {
+                    let m = self.model_of(&d);
+                    let names = e.param_names(b);
+                    let obj = self.obj.on_model(&m);
+                    fit_model(&obj, &screen_opts, &effect_starts(e, b), Some(&names)).ok()
+                });
+                if let Some((res, _)) = &fitted {
+                    (self.progress)(&format!(
+                        "  {} on {b}: chi2/N {:.3} ({} simulations)",
+                        e.id,
+                        res.chi2_after / n,
+                        res.simulations
+                    ));
+                }
+                Screened {
+                    job: j,
+                    effect: e.id.to_string(),
+                    block: b.clone(),
+                    fit: fitted.as_ref().map(|(res, _)| Fitted::of(&stage(res))),
+                    comparison: fitted.and_then(|(res, _)| res.after),
+                }
+            })
+            .collect())
+    }
+
+    /// The diagnosis from the screened candidates: the leaders refined, the baseline
+    /// re-calibrated from their values, cross-validation, and the verdict.
+    pub fn conclude(&self, prepared: &Prepared, screened: Vec<Screened>) -> Result<Diagnosis> {
+        let (baseline_cmp, calibrated_cmp) = match prepared.comparisons.clone() {
+            Some(c) => c,
+            None => (
+                self.obj.comparison_at(&Scope::new())?,
+                self.obj.comparison_at(&prepared.calibrated.scope())?,
+            ),
+        };
+        let mut calibrated = prepared.calibrated.stage(Some(calibrated_cmp));
+        let mut cal_diagram = self.calibrated_diagram(prepared);
+        let n = prepared.n_residuals;
+        let floor = NoiseFloor::new(
+            calibrated.comparison.as_ref(),
+            &self.noise,
+            calibrated.chi2,
+            n,
+        );
+        let mut out = Diagnosis {
+            baseline: prepared.baseline.stage(Some(baseline_cmp)),
+            calibrated: calibrated.clone(),
+            floor: floor.clone(),
+            noise: self.noise.clone(),
+            candidates: Vec::new(),
+            verdict: "none".into(),
+            summary: String::new(),
+            confidence: None,
+            n_residuals: n,
+            calibrated_diagram: cal_diagram.clone(),
+        };
+        if floor.reached {
+            out.summary = floor.words();
+            return Ok(out);
+        }
+
+        let mut candidates = self.candidates(&cal_diagram, screened, calibrated.chi2, n)?;
+        rank(&mut candidates);
+        self.refine(&mut candidates, calibrated.chi2, &floor);
+        rank(&mut candidates);
+        if let Some(better) = self.recalibrate_warm(&candidates, &cal_diagram, calibrated.chi2)? {
+            (self.progress)("a warm re-calibration improves the baseline");
+            (calibrated, cal_diagram) = better;
+        }
+        for c in &mut candidates {
+            c.bic_gain = gain(calibrated.chi2, c, n);
+        }
+        rank(&mut candidates);
+        self.cross_validate(&mut candidates, &cal_diagram, n)?;
+
+        let verdict = Verdict::judge(
+            &mut candidates,
+            &calibrated,
+            &self.catalog,
+            self.sample_period,
+            &out.floor,
+            self.obj.exps.len() >= 2,
+        );
+        out.calibrated = calibrated;
+        out.calibrated_diagram = cal_diagram;
+        out.verdict = verdict.effect.clone().unwrap_or_else(|| "none".into());
+        out.summary = verdict.summary;
+        out.confidence = verdict.confidence;
+        out.candidates = candidates;
+        Ok(out)
+    }
+
     fn model_of(&self, diagram: &Diagram) -> Model {
         Model {
             diagram: diagram.clone(),
@@ -304,43 +439,46 @@ impl Run<'_> {
         })
     }
 
-    /// The uncertain parameters fitted from the model's values.
-    fn calibrate(&self) -> Result<(Stage, Diagram)> {
-        let (cal, _) = fit_model(&self.obj, &self.opts.calibrate, &[], None)?;
-        Ok((stage(&cal), with_values(&self.obj.model.diagram, &cal)))
+    /// The calibrated model of a plan.
+    fn calibrated_diagram(&self, prepared: &Prepared) -> Diagram {
+        let mut d = self.obj.model.diagram.clone();
+        servoscope_engine::diagram::set_parameters_si(&mut d, &prepared.calibrated.scope());
+        d
     }
 
-    /// Every (effect, block) candidate: the effect's own parameters fitted on the
-    /// calibrated model.
-    fn screen(&self, cal: &Diagram, chi2_cal: f64, n: usize) -> Vec<Candidate> {
-        let jobs: Vec<(&Effect, String)> = self
-            .catalog
-            .iter()
-            .flat_map(|e| e.targets(cal).into_iter().map(move |b| (e, b)))
-            .collect();
-        (self.progress)(&format!("screening {} candidates", jobs.len()));
-        // Local fits from the catalogued starts: screening ranks, refinement decides.
-        let screen_opts = FitOptions {
-            max_iterations: 4,
-            tolerance: 1e-3,
-            refresh: 1,
-            restart: false,
-            ..Default::default()
-        };
-        jobs.par_iter()
-            .filter_map(|(e, b)| {
-                let m = self.model_of(&e.apply(cal, b).ok()?);
-                let names = e.param_names(b);
-                let obj = self.obj.on_model(&m);
-                let (res, _) =
-                    fit_model(&obj, &screen_opts, &effect_starts(e, b), Some(&names)).ok()?;
-                (self.progress)(&format!(
-                    "  {} on {b}: chi2/N {:.3} ({} simulations)",
-                    e.id,
-                    res.chi2_after / n as f64,
-                    res.simulations
-                ));
-                Some(candidate(e, b, &m, &res, &names, chi2_cal, n))
+    /// The screened candidates whose fits succeeded, with their comparisons.
+    fn candidates(
+        &self,
+        cal: &Diagram,
+        screened: Vec<Screened>,
+        chi2_cal: f64,
+        n: usize,
+    ) -> Result<Vec<Candidate>> {
+        screened
+            .into_par_iter()
+            .filter_map(|s| {
+                let e = self.effect(&s.effect)?;
+                let fit = s.fit?;
+                let m = self.model_of(&e.apply(cal, &s.block).ok()?);
+                let comparison = match s.comparison {
+                    Some(c) => c,
+                    None => match self.obj.on_model(&m).comparison_at(&fit.scope()) {
+                        Ok(c) => c,
+                        Err(err) => return Some(Err(err)),
+                    },
+                };
+                let names = e.param_names(&s.block);
+                let st = fit.stage(Some(comparison));
+                Some(Ok(candidate(
+                    e,
+                    &s.block,
+                    &m,
+                    &fit.scope(),
+                    st,
+                    &names,
+                    chi2_cal,
+                    n,
+                )))
             })
             .collect()
     }
@@ -403,7 +541,16 @@ impl Run<'_> {
             .into_iter()
             .min_by(|a, b| a.chi2_after.total_cmp(&b.chi2_after))?;
         let names = e.param_names(&c.block);
-        Some(candidate(e, &c.block, &m, &best, &names, chi2_cal, n))
+        Some(candidate(
+            e,
+            &c.block,
+            &m,
+            &best.scope(),
+            stage(&best),
+            &names,
+            chi2_cal,
+            n,
+        ))
     }
 
     /// Starts on the nominal parameters: the screened effect values and
@@ -575,18 +722,23 @@ fn gain(chi2_ref: f64, c: &Candidate, n: usize) -> f64 {
     (chi2_ref - c.chi2) / dispersion(c.chi2, n) - k * (n as f64).ln()
 }
 
+/// A candidate from its fit: the values of every fitted parameter and the fit's figures,
+/// of which the effect's own parameters (`names`) are reported.
+#[allow(clippy::too_many_arguments)]
 fn candidate(
     e: &Effect,
     block: &str,
     m: &Model,
-    res: &FitResult,
+    fitted: &Scope,
+    st: Stage,
     names: &[String],
     chi2_calibrated: f64,
     n: usize,
 ) -> Candidate {
-    let st = stage(res);
     let mut values = m.parameters(&Scope::new()).unwrap_or_default();
-    values.extend(res.scope());
+    values.extend(fitted.iter().map(|(k, v)| (k.clone(), *v)));
+    let mut diagram = m.diagram.clone();
+    servoscope_engine::diagram::set_parameters_si(&mut diagram, fitted);
     let mut c = Candidate {
         effect: e.id.to_string(),
         block: block.to_string(),
@@ -602,8 +754,8 @@ fn candidate(
         tests: Tests::default(),
         significant: false,
         evidence: String::new(),
-        diagram: with_values(&m.diagram, res),
-        comparison: res.after.clone(),
+        diagram,
+        comparison: st.comparison,
         values,
     };
     c.bic_gain = gain(chi2_calibrated, &c, n);

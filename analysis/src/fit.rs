@@ -342,7 +342,18 @@ impl<'a> Objective<'a> {
 
     /// Comparison at a parameter set, with the fit's noise levels.
     pub fn comparison(&self, params: &[FitParam], values: &[f64]) -> Result<Comparison> {
-        let scope = self.scope(params, values);
+        let fitted: Scope = params
+            .iter()
+            .zip(values)
+            .map(|(p, v)| (p.name.clone(), *v))
+            .collect();
+        self.comparison_at(&fitted)
+    }
+
+    /// Comparison with `values` over the base (what a fit's `after` holds for its values).
+    pub fn comparison_at(&self, values: &Scope) -> Result<Comparison> {
+        let mut scope = self.base.clone();
+        scope.extend(values.iter().map(|(k, v)| (k.clone(), *v)));
         let fits = self
             .exps
             .par_iter()

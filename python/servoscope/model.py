@@ -291,18 +291,24 @@ class Model:
         rtol=None,
         set=None,
         progress=True,
+        starts: int = 1,
+        seed: int = 1,
     ):
         """Calibrates the uncertain parameters (every one with bounds, or `params`) on
         the experiments as ``servoscope fit`` does. Returns the fitted Model (its version
         recorded in its history) and a `FitResult` with estimates, uncertainties and
-        correlations. `progress`: True shows a tqdm status line where tqdm is
-        installed, a callable receives status lines. Ctrl-C stops the fit."""
+        correlations. `starts` > 1 also fits from starts drawn uniformly over the bounds
+        (start k from stream k of `seed`) and keeps the lowest chi-square, as
+        ``servoscope fit --starts`` does. `progress`: True shows a tqdm status line where
+        tqdm is installed, a callable receives status lines. Ctrl-C stops the fit."""
         with status_progress(progress, "fitting") as callback:
             native, fit_text, before, after, correlated = self._native.fit(
                 natives(experiments),
                 _options(solver, dt, rtol, set),
                 None if params is None else list(params),
                 callback,
+                starts,
+                seed,
             )
         return Model(native), _fit_result(fit_text, before, after, correlated)
 

@@ -221,9 +221,10 @@ impl PyModel {
     /// Calibrates the uncertain parameters (all with bounds, or `params`) on the
     /// experiments as `servoscope fit` does. Returns the fitted model, the fit (JSON),
     /// the comparisons before and after (JSON) and the strongly correlated pairs.
-    /// `progress(line)` receives a line per iteration.
-    #[pyo3(signature = (experiments, options, params=None, progress=None))]
-    #[allow(clippy::type_complexity)]
+    /// `progress(line)` receives a line per iteration. `starts` > 1 fits from the model's
+    /// values and starts drawn over the bounds (stream k of `seed`) and keeps the best.
+    #[pyo3(signature = (experiments, options, params=None, progress=None, starts=1, seed=1))]
+    #[allow(clippy::type_complexity, clippy::too_many_arguments)]
     fn fit(
         &self,
         py: Python<'_>,
@@ -231,6 +232,8 @@ impl PyModel {
         options: SimOptions,
         params: Option<Vec<String>>,
         progress: Option<PyObject>,
+        starts: usize,
+        seed: u64,
     ) -> PyResult<(PyModel, String, String, String, Vec<(String, String, f64)>)> {
         let exps = inner_experiments(experiments);
         let overrides = options.overrides()?;
@@ -238,6 +241,8 @@ impl PyModel {
         let status = StatusLines::new(progress);
         let opts = CalibrateOptions {
             params: params.unwrap_or_default(),
+            starts,
+            seed,
             ..CalibrateOptions::default()
         };
         let model = &self.inner;

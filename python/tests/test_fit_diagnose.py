@@ -46,6 +46,18 @@ def test_fit_gives_the_cli_parameters(cli, files, suite, tmp_path):
     assert fitted.parameters["beta"].si == expected["values"][0]
 
 
+def test_a_multistart_fit_gives_the_cli_parameters(cli, files, suite, tmp_path):
+    out = tmp_path / "fit.json"
+    args = ("--params", ",".join(PARAMS), "--starts", "3", "--seed", "5", "--json", out)
+    done = cli("fit", DDV, "--data", *files, *args)
+    assert done.returncode == 0, done.stderr
+    expected = json.loads(out.read_text())
+    _, single = servoscope.load(DDV).fit(suite, params=PARAMS, progress=False)
+    _, result = servoscope.load(DDV).fit(suite, params=PARAMS, progress=False, starts=3, seed=5)
+    assert result.estimates["value"].tolist() == expected["values"]
+    assert result.chi2_after <= single.chi2_after
+
+
 def test_diagnose_gives_the_cli_verdict(cli, files, suite, tmp_path):
     out = tmp_path / "diag.json"
     only = [arg for e in EFFECTS for arg in ("--only", e)]

@@ -1,16 +1,16 @@
 //! What the commands share: loading models and data, simulation settings, progress
 //! bars, writing results.
 
-use crate::args::{DataArgs, SimArgs};
-use servoscope_analysis::experiment::{
-    check_inputs, load_suite, select_runs, Experiment, Undriven,
-};
+use crate::args::{DataArgs, ShardArgs, SimArgs};
+use servoscope_analysis::experiment::{check_inputs, Experiment, Undriven};
+use servoscope_analysis::inputs::{gather, Inputs};
+use servoscope_analysis::shard::Shard;
 use servoscope_engine::diagram::Simulation;
 use servoscope_engine::expr::Scope;
 use servoscope_engine::Model;
 use servoscope_engine::{Error, Registry, Result};
 use std::io::IsTerminal;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
 
@@ -42,14 +42,7 @@ pub fn settings(model: &Model, a: &SimArgs) -> Simulation {
 
 /// Every experiment named by `--data` or `--suite`, those of `--runs` when given.
 pub fn experiments(a: &DataArgs) -> Result<Vec<Experiment>> {
-    let mut out = Vec::new();
-    if let Some(s) = &a.suite {
-        out.extend(load_suite(s)?);
-    }
-    for f in &a.data {
-        out.push(Experiment::from_file(f, &a.map)?);
-    }
-    select_runs(out, &a.runs)
+    gather(a.suite.as_deref(), &a.data, &a.map, &a.runs)
 }
 
 /// The experiments to play into `model`: an error when some drive none of its inports,
@@ -58,6 +51,46 @@ pub fn experiments_for(model: &Model, a: &DataArgs) -> Result<Vec<Experiment>> {
     let exps = experiments(a)?;
     warn_undriven(&check_inputs(model, &exps)?);
     Ok(exps)
+}
+
+/// The plan's inputs of a job, with the paths made absolute so that a cluster task
+/// anywhere reads the same files.
+pub fn plan_inputs(
+    model: &Path,
+    data: &DataArgs,
+    sim: &SimArgs,
+    t_end: Option<f64>,
+) -> Result<Inputs> {
+    let absolute = |p: &Path| -> Result<PathBuf> {
+        std::path::absolute(p).map_err(|e| Error::Usage(format!("{}: {e}", p.display())))
+    };
+    Ok(Inputs {
+        model: absolute(model)?,
+        set: sim.set.iter().map(|s| (s.name.clone(), s.value)).collect(),
+        data: data
+            .data
+            .iter()
+            .map(|p| absolute(p))
+            .collect::<Result<_>>()?,
+        suite: data.suite.as_deref().map(absolute).transpose()?,
+        maps: data.map.iter().map(|m| m.to_string()).collect(),
+        select: data.runs.clone(),
+        t_end,
+        solver: sim.solver.clone(),
+        dt: sim.dt,
+        rtol: sim.rtol,
+        output_dt: sim.output_dt,
+    })
+}
+
+/// What a plan's job reads: the model as its file holds it, the experiments (with a
+/// warning for each that leaves inports undriven) and the settings.
+pub fn open_inputs(inputs: &Inputs) -> Result<(Model, Vec<Experiment>, Simulation)> {
+    let model = inputs.model()?;
+    let exps = inputs.experiments()?;
+    warn_undriven(&check_inputs(&model, &exps)?);
+    let sim = inputs.settings(&model);
+    Ok((model, exps, sim))
 }
 
 pub fn warn_undriven(undriven: &[Undriven]) {
@@ -123,9 +156,7 @@ pub fn require_data(exps: &[Experiment], command: &str) -> Result<()> {
 
 /// Writes any serialisable value as pretty JSON, atomically.
 pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
-    let text = serde_json::to_string_pretty(value)
-        .map_err(|e| Error::Usage(format!("cannot write JSON: {e}")))?;
-    servoscope_analysis::io::atomic_write(path, text.as_bytes())
+    servoscope_analysis::io::write_json(path, value)
 }
 
 /// Refuses an output path that is the input model (checked before any work).
@@ -137,4 +168,12 @@ pub fn guard_output(input: &Path, out: &Path) -> Result<()> {
         )));
     }
     Ok(())
+}
+
+/// The shard this process runs: `--shard`, else the scheduler's array task, else all.
+pub fn this_shard(a: &ShardArgs) -> Result<Shard> {
+    match a.shard {
+        Some(s) => Ok(s),
+        None => Ok(Shard::from_env(|k| std::env::var(k).ok(), a.shards)?.unwrap_or(Shard::WHOLE)),
+    }
 }

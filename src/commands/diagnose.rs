@@ -2,17 +2,23 @@
 //! `effects` (the catalog).
 
 use super::common::{
-    experiments, experiments_for, guard_output, load_model, overrides, registry, require_data,
-    settings, warn_undriven, write_json, Status,
+    experiments, guard_output, load_model, open_inputs, overrides, plan_inputs, registry,
+    require_data, settings, this_shard, warn_undriven, write_json, Status,
 };
-use crate::args::{ApplyArgs, DiagnoseArgs};
+use crate::args::{ApplyArgs, DiagnoseAction, DiagnoseArgs, DiagnosisOutputs, NewDiagnoseArgs};
+use servoscope_analysis::diagnose::{gather, DiagnosisPlan, Part};
 use servoscope_analysis::experiment::data_key;
+use servoscope_analysis::experiment::Experiment;
+use servoscope_analysis::inputs::Inputs;
 use servoscope_analysis::regions::RegionPolicy;
 use servoscope_analysis::report::diagnosis_report;
+use servoscope_analysis::shard::Shard;
 use servoscope_analysis::{apply_effect, ApplyOptions};
-use servoscope_analysis::{diagnose as run_diagnose, DiagnoseOptions, Diagnosis};
+use servoscope_analysis::{DiagnoseOptions, Diagnoser, Diagnosis};
 use servoscope_blocks::effects::catalog;
-use servoscope_engine::Result;
+use servoscope_engine::diagram::Simulation;
+use servoscope_engine::{Error, Model, Registry, Result};
+use std::path::{Path, PathBuf};
 
 pub fn list_effects() -> Result<()> {
     for e in catalog() {
@@ -33,27 +39,131 @@ pub fn list_effects() -> Result<()> {
 }
 
 pub fn diagnose(a: &DiagnoseArgs) -> Result<()> {
-    let model = load_model(&a.model)?.with_overrides(&overrides(&a.sim))?;
-    let exps = experiments_for(&model, &a.data)?;
-    require_data(&exps, "diagnose")?;
-    let sim = settings(&model, &a.sim);
-    let opts = DiagnoseOptions {
-        only: a.only.iter().map(|e| e.id.to_string()).collect(),
-        ..DiagnoseOptions::default()
-    };
+    match &a.action {
+        Some(DiagnoseAction::Run { plan, shard, out }) => {
+            guard_output(plan, out)?;
+            screen_shard(plan, this_shard(shard)?, out)
+        }
+        Some(DiagnoseAction::Merge { plan, parts, out }) => merge_parts(plan, parts, out),
+        None => diagnose_model(&a.new),
+    }
+}
+
+fn diagnose_model(a: &NewDiagnoseArgs) -> Result<()> {
+    let path = a.model.as_deref().ok_or_else(|| {
+        Error::Usage("diagnose needs a model: servoscope diagnose MODEL --data FILE.csv".into())
+    })?;
+    let inputs = plan_inputs(path, &a.data, &a.sim, None)?;
+    let only: Vec<String> = a.only.iter().map(|e| e.id.to_string()).collect();
+    let job = Job::open(&inputs, &only)?;
     let status = Status::new("diagnosing");
-    let d = run_diagnose(
-        &model,
-        &registry(),
-        &catalog(),
-        &exps,
-        &sim,
-        &opts,
-        &|m: &str| status.line(m),
-    )?;
+    let line = |m: &str| status.line(m);
+    let run = job.diagnoser(&line)?;
+    let prepared = run.prepare()?;
+    if let Some(plan) = &a.plan {
+        status.finish();
+        guard_output(path, plan)?;
+        let n = prepared.jobs.len();
+        DiagnosisPlan {
+            inputs,
+            only,
+            prepared,
+        }
+        .save(plan)?;
+        println!("{}: {n} candidates to screen", plan.display());
+        return Ok(());
+    }
+    let screened = run.screen(&prepared, 0..prepared.jobs.len())?;
+    let d = run.conclude(&prepared, screened)?;
     status.finish();
-    print_diagnosis(&d);
-    let history = model.diagram.ladder(&data_key(&exps));
+    present(&d, &job, path, &a.out)
+}
+
+/// Screens the shard's candidates of a plan into a part.
+fn screen_shard(plan_path: &Path, shard: Shard, out: &Path) -> Result<()> {
+    let plan = DiagnosisPlan::load(plan_path)?;
+    let job = Job::open(&plan.inputs, &plan.only)?;
+    let status = Status::new("screening");
+    let line = |m: &str| status.line(m);
+    let jobs = shard.runs(plan.prepared.jobs.len());
+    let n = jobs.len();
+    let screened = job.diagnoser(&line)?.screen(&plan.prepared, jobs)?;
+    status.finish();
+    Part {
+        calibrated_chi2: plan.prepared.calibrated.chi2,
+        screened,
+    }
+    .save(out)?;
+    eprintln!("{}: {n} candidates screened", out.display());
+    Ok(())
+}
+
+/// Gathers the parts of a plan and concludes its diagnosis.
+fn merge_parts(plan_path: &Path, parts: &[PathBuf], out: &DiagnosisOutputs) -> Result<()> {
+    if let Some(json) = &out.json {
+        for input in parts.iter().map(|p| p.as_path()).chain([plan_path]) {
+            guard_output(input, json)?;
+        }
+    }
+    let plan = DiagnosisPlan::load(plan_path)?;
+    let parts = parts
+        .iter()
+        .map(|p| Ok((p.display().to_string(), Part::load(p)?)))
+        .collect::<Result<Vec<_>>>()?;
+    let screened = gather(&plan.prepared, parts)?;
+    let job = Job::open(&plan.inputs, &plan.only)?;
+    let status = Status::new("concluding");
+    let line = |m: &str| status.line(m);
+    let d = job.diagnoser(&line)?.conclude(&plan.prepared, screened)?;
+    status.finish();
+    present(&d, &job, &plan.inputs.model, out)
+}
+
+/// What a diagnosis reads: the model with the plan's values set, its measurements, its
+/// settings and the options.
+struct Job {
+    model: Model,
+    exps: Vec<Experiment>,
+    sim: Simulation,
+    registry: Registry,
+    catalog: Vec<servoscope_engine::effect::Effect>,
+    opts: DiagnoseOptions,
+}
+
+impl Job {
+    fn open(inputs: &Inputs, only: &[String]) -> Result<Job> {
+        let (model, exps, sim) = open_inputs(inputs)?;
+        require_data(&exps, "diagnose")?;
+        Ok(Job {
+            model: model.with_overrides(&inputs.overrides())?,
+            exps,
+            sim,
+            registry: registry(),
+            catalog: catalog(),
+            opts: DiagnoseOptions {
+                only: only.to_vec(),
+                ..DiagnoseOptions::default()
+            },
+        })
+    }
+
+    fn diagnoser<'a>(&'a self, progress: &'a (dyn Fn(&str) + Sync)) -> Result<Diagnoser<'a>> {
+        Diagnoser::new(
+            &self.model,
+            &self.registry,
+            &self.catalog,
+            &self.exps,
+            &self.sim,
+            &self.opts,
+            progress,
+        )
+    }
+}
+
+/// Prints a diagnosis and writes its JSON and report.
+fn present(d: &Diagnosis, job: &Job, model_path: &Path, out: &DiagnosisOutputs) -> Result<()> {
+    print_diagnosis(d);
+    let history = job.model.diagram.ladder(&data_key(&job.exps));
     if !history.is_empty() {
         let steps: Vec<String> = history
             .iter()
@@ -61,15 +171,15 @@ pub fn diagnose(a: &DiagnoseArgs) -> Result<()> {
             .collect();
         println!("history on these experiments: {}", steps.join(" -> "));
     }
-    if let Some(p) = &a.json {
-        write_json(p, &diagnosis_json(&d))?;
+    if let Some(p) = &out.json {
+        write_json(p, &diagnosis_json(d))?;
     }
-    if let Some(dir) = &a.report {
+    if let Some(dir) = &out.report {
         let report = diagnosis_report(
-            &format!("Diagnosis of {}", a.model.display()),
-            &d,
-            &exps,
-            &model.diagram.inport_names(),
+            &format!("Diagnosis of {}", model_path.display()),
+            d,
+            &job.exps,
+            &job.model.diagram.inport_names(),
             &history,
             &RegionPolicy::default(),
         );

@@ -1,9 +1,10 @@
 //! `servoscope sweep`: plan a grid or Monte Carlo study, run it (whole or one shard),
 //! merge the shards.
 
-use super::common::{experiments_for, guard_output, load_model, progress_bar, registry, settings};
-use crate::args::{DataArgs, NewSweepArgs, SimArgs, SweepAction, SweepArgs};
-use servoscope_analysis::sweep::{grid, merge, samples, Plan, Shard, Study, Table};
+use super::common::{guard_output, open_inputs, plan_inputs, progress_bar, registry, this_shard};
+use crate::args::{NewSweepArgs, SweepAction, SweepArgs};
+use servoscope_analysis::shard::Shard;
+use servoscope_analysis::sweep::{grid, merge, samples, Plan, Study, Table};
 use servoscope_engine::{Error, Result};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -13,14 +14,10 @@ pub fn sweep(a: SweepArgs) -> Result<()> {
         Some(SweepAction::Run {
             plan,
             shard,
-            shards,
             out,
             traces,
         }) => {
-            let shard = match shard {
-                Some(s) => s,
-                None => Shard::from_env(|k| std::env::var(k).ok(), shards)?.unwrap_or(Shard::WHOLE),
-            };
+            let shard = this_shard(&shard)?;
             guard_output(&plan, &out)?;
             execute(&Plan::load(&plan)?, shard, &out, traces.as_deref())
         }
@@ -51,8 +48,7 @@ fn new_sweep(a: NewSweepArgs) -> Result<()> {
     }
 }
 
-/// The run list of the arguments, with the paths made absolute so that a cluster
-/// task anywhere reads the same files.
+/// The run list of the arguments.
 fn plan(model: &Path, a: &NewSweepArgs) -> Result<Plan> {
     let (parameters, runs) = match (&a.grid, a.samples) {
         (Some(g), None) if a.dist.is_empty() => grid(g)?,
@@ -66,54 +62,16 @@ fn plan(model: &Path, a: &NewSweepArgs) -> Result<Plan> {
             ))
         }
     };
-    let absolute = |p: &Path| -> Result<PathBuf> {
-        std::path::absolute(p).map_err(|e| Error::Usage(format!("{}: {e}", p.display())))
-    };
     Ok(Plan {
-        model: absolute(model)?,
+        inputs: plan_inputs(model, &a.data, &a.sim, a.t_end)?,
         parameters,
         runs,
-        set: a
-            .sim
-            .set
-            .iter()
-            .map(|s| (s.name.clone(), s.value))
-            .collect(),
-        data: a
-            .data
-            .data
-            .iter()
-            .map(|p| absolute(p))
-            .collect::<Result<_>>()?,
-        suite: a.data.suite.as_deref().map(absolute).transpose()?,
-        maps: a.data.map.iter().map(|m| m.to_string()).collect(),
-        select: a.data.runs.clone(),
-        t_end: a.t_end,
-        solver: a.sim.solver.clone(),
-        dt: a.sim.dt,
-        rtol: a.sim.rtol,
     })
 }
 
 /// Runs the shard's runs of `plan` and writes their table.
 fn execute(plan: &Plan, shard: Shard, out: &Path, traces: Option<&Path>) -> Result<()> {
-    let model = load_model(&plan.model)?;
-    let data = DataArgs {
-        data: plan.data.clone(),
-        suite: plan.suite.clone(),
-        map: plan.maps.iter().map(|m| m.parse()).collect::<Result<_>>()?,
-        runs: plan.select.clone(),
-    };
-    let exps = experiments_for(&model, &data)?;
-    let sim = settings(
-        &model,
-        &SimArgs {
-            solver: plan.solver.clone(),
-            dt: plan.dt,
-            rtol: plan.rtol,
-            ..SimArgs::default()
-        },
-    );
+    let (model, exps, sim) = open_inputs(&plan.inputs)?;
     if let Some(dir) = traces {
         std::fs::create_dir_all(dir)
             .map_err(|e| Error::Usage(format!("{}: cannot create: {e}", dir.display())))?;

@@ -3,7 +3,7 @@
 # starts a one-node cluster on this machine (munged, slurmctld, slurmd in the
 # background, no systemd), submits contrib/slurm/submit.sh's array job (4 tasks) and its
 # merge job, waits for them, and checks that the merged table equals the local run's
-# byte for byte. Stops the daemons it started, by PID. A daemon that does not start
+# byte for byte; then the same for a diagnosis (contrib/slurm/submit_diagnosis.sh). Stops the daemons it started, by PID. A daemon that does not start
 # fails the test with its log.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -118,3 +118,24 @@ state=$(sacct -n -X -j "$merge_job" -o State 2>/dev/null | tr -d ' ' || true)
 [ "$(ls parts | wc -l)" -eq 4 ] || fail "expected 4 shard tables, found: $(ls parts)"
 cmp table.csv local.csv || fail "the merged table differs from the local run"
 echo "slurm test: 4 array tasks and the merge job gave the local table byte for byte"
+
+# A diagnosis: measurements of the step with a 10 ms sensor lag the model lacks,
+# screened by 4 array tasks and concluded by the merge job.
+model="$root/models/ddv_actuator.ron"
+"$servoscope" apply "$model" --effect sensor_lag --data step.csv -o lag.ron >/dev/null 2>&1
+"$servoscope" run lag.ron --data step.csv --set sensor_tau_s=0.01 -o truth.csv 2>/dev/null
+paste -d, step.csv <(cut -d, -f2 truth.csv | sed '1s/.*/x/') > measured.csv
+diagnosis=(--data measured.csv --only sensor_lag,control_delay)
+"$servoscope" diagnose "$model" "${diagnosis[@]}" --json local.json >/dev/null 2>&1
+"$servoscope" diagnose "$model" "${diagnosis[@]}" --plan diagnosis_plan.json 2>/dev/null
+merge_job=$(SERVOSCOPE="$servoscope" "$root/contrib/slurm/submit_diagnosis.sh" \
+    diagnosis_plan.json 4 merged.json diagnosis_parts)
+for _ in $(seq 600); do
+    [ -z "$(squeue -h -o %i 2>/dev/null)" ] && break
+    sleep 0.5
+done
+[ -z "$(squeue -h -o %i)" ] || fail "diagnosis jobs still queued after 300 s: $(squeue -h)"
+[ -f merged.json ] || fail "no merged diagnosis (merge job $merge_job); $(cat servoscope-diagnose-*.out 2>/dev/null | tail -5)"
+cmp merged.json local.json || fail "the merged diagnosis differs from the local run"
+grep -q '"verdict": "sensor_lag"' merged.json || fail "the diagnosis missed the sensor lag: $(grep verdict merged.json)"
+echo "slurm test: 4 array tasks and the merge job gave the local diagnosis byte for byte"

@@ -11,6 +11,6 @@ mod space;
 mod table;
 
 pub use outcome::{step_metrics, StepMetrics};
-pub use plan::{Plan, Shard};
+pub use plan::Plan;
 pub use space::{grid, samples, Dist};
 pub use table::{merge, Study, Table};

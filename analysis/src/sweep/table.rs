@@ -1,10 +1,11 @@
 //! Running a plan's runs into a tidy table, and merging the tables of its shards.
 
 use super::outcome::step_metrics;
-use super::plan::{Plan, Shard};
+use super::plan::Plan;
 use crate::experiment::{run_compiled, Experiment};
 use crate::io::csv::write_table;
 use crate::metrics::compare_trace;
+use crate::shard::Shard;
 use rayon::prelude::*;
 use servoscope_engine::atomic_file::atomic_write;
 use servoscope_engine::diagram::Simulation;
@@ -119,7 +120,7 @@ impl Study<'_> {
             None => {
                 let spec = RunSpec {
                     t_start: 0.0,
-                    t_end: self.plan.t_end.unwrap_or(self.sim.t_end),
+                    t_end: self.plan.inputs.t_end.unwrap_or(self.sim.t_end),
                     ..RunSpec::default()
                 };
                 let mut inputs = Inputs::none(&c);
@@ -144,7 +145,12 @@ fn header(plan: &Plan, outports: &[String], with_data: bool) -> Vec<String> {
 
 /// The shared values, the run's, then the experiment's own.
 fn scope(plan: &Plan, values: &[f64], experiment: &Scope) -> Scope {
-    let mut s: Scope = plan.set.iter().map(|(k, v)| (k.clone(), *v)).collect();
+    let mut s: Scope = plan
+        .inputs
+        .set
+        .iter()
+        .map(|(k, v)| (k.clone(), *v))
+        .collect();
     s.extend(plan.parameters.iter().cloned().zip(values.iter().copied()));
     s.extend(experiment.iter().map(|(k, v)| (k.clone(), *v)));
     s
