@@ -125,7 +125,7 @@ model="$root/models/ddv_actuator.ron"
 "$servoscope" apply "$model" --effect sensor_lag --data step.csv -o lag.ron >/dev/null 2>&1
 "$servoscope" run lag.ron --data step.csv --set sensor_tau_s=0.01 -o truth.csv 2>/dev/null
 paste -d, step.csv <(cut -d, -f2 truth.csv | sed '1s/.*/x/') > measured.csv
-diagnosis=(--data measured.csv --only sensor_lag,control_delay)
+diagnosis=(--data measured.csv --only sensor_lag,control_delay,stribeck_friction,piston_leakage)
 "$servoscope" diagnose "$model" "${diagnosis[@]}" --json local.json >/dev/null 2>&1
 "$servoscope" diagnose "$model" "${diagnosis[@]}" --plan diagnosis_plan.json 2>/dev/null
 merge_job=$(SERVOSCOPE="$servoscope" "$root/contrib/slurm/submit_diagnosis.sh" \
