@@ -72,6 +72,33 @@ local:
 {local}"
         );
     }
+    // Parquet: the local table, and parts written as Parquet merged into either form.
+    ok(&[&base[..], &["-o", "local.parquet"]].concat(), d);
+    let parquet_parts: Vec<String> = (0..3)
+        .map(|i| {
+            let part = format!("part_{i}.parquet");
+            let shard = format!("{i}/3");
+            ok(
+                &["sweep", "run", "plan.json", "--shard", &shard, "-o", &part],
+                d,
+            );
+            part
+        })
+        .collect();
+    for merged in ["merged.parquet", "merged_from_parquet.csv"] {
+        let mut args = vec!["sweep", "merge", "plan.json"];
+        args.extend(parquet_parts.iter().map(|p| p.as_str()));
+        args.extend(["-o", merged]);
+        ok(&args, d);
+    }
+    assert_eq!(
+        std::fs::read(d.join("merged.parquet")).unwrap(),
+        std::fs::read(d.join("local.parquet")).unwrap()
+    );
+    assert_eq!(
+        std::fs::read_to_string(d.join("merged_from_parquet.csv")).unwrap(),
+        local
+    );
     // The shards of a Slurm array task come from its environment.
     let out = Command::new(env!("CARGO_BIN_EXE_servoscope"))
         .args(["sweep", "run", "plan.json", "-o", "task1.csv"])

@@ -6,6 +6,7 @@
 //! merged table of any sharding equals the single-machine table byte for byte.
 
 mod outcome;
+mod parquet;
 mod plan;
 mod space;
 mod table;

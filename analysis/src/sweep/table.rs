@@ -176,7 +176,7 @@ fn figures(trace: &Trace, exp: Option<&Experiment>, outports: &[String]) -> Vec<
 
 /// A number in its shortest exact form, plain between 1e-4 and 1e15, else in exponent
 /// form; empty for none.
-fn cell(v: Option<f64>) -> String {
+pub(super) fn cell(v: Option<f64>) -> String {
     match v {
         Some(v) if v == 0.0 || (1e-4..1e15).contains(&v.abs()) => format!("{v}"),
         Some(v) if v.is_finite() => format!("{v:e}"),
@@ -196,8 +196,11 @@ fn write_trace(dir: &Path, run: usize, exp: Option<&Experiment>, trace: &Trace) 
 }
 
 impl Table {
-    /// Writes the table as CSV, atomically.
+    /// Writes the table, atomically: Parquet for a `.parquet` path, else CSV.
     pub fn write(&self, path: &Path) -> Result<()> {
+        if is_parquet(path) {
+            return super::parquet::write(self, path);
+        }
         let mut w = csv::Writer::from_writer(Vec::new());
         let err = |e: csv::Error| Error::Usage(format!("{}: {e}", path.display()));
         w.write_record(&self.header).map_err(err)?;
@@ -210,7 +213,11 @@ impl Table {
         atomic_write(path, &bytes)
     }
 
+    /// Reads a table that [`Table::write`] wrote.
     pub fn read(path: &Path) -> Result<Table> {
+        if is_parquet(path) {
+            return super::parquet::read(path);
+        }
         let err = |e: csv::Error| Error::Data(format!("{}: {e}", path.display()));
         let mut r = csv::Reader::from_path(path).map_err(err)?;
         let header = r.headers().map_err(err)?.iter().map(String::from).collect();
@@ -221,6 +228,11 @@ impl Table {
             .map_err(err)?;
         Ok(Table { header, rows })
     }
+}
+
+fn is_parquet(path: &Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("parquet"))
 }
 
 /// The shards' tables as one, in run order. Every run of the plan must be in exactly
