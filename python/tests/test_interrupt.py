@@ -15,6 +15,9 @@ from conftest import DDV
 def interrupted_after(seconds, call):
     """Sends SIGINT to this process after `seconds`; returns how long `call` took to
     raise KeyboardInterrupt."""
+    # Python's own Ctrl-C handler, as in a console or Jupyter: a process started in the
+    # background by a non-interactive shell inherits SIGINT ignored.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(seconds, os.kill, args=(os.getpid(), signal.SIGINT))
     start = time.perf_counter()
     timer.start()
@@ -23,6 +26,7 @@ def interrupted_after(seconds, call):
             call()
     finally:
         timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     return time.perf_counter() - start
 
 
