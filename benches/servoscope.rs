@@ -495,12 +495,22 @@ fn bench_sweep() {
         assert_eq!(rows, n);
         t.elapsed().as_secs_f64()
     };
+    // Best of three, the thread counts taking turns: the runs are short (under a
+    // millisecond each), so one measurement moves with the machine.
+    let best = |n: usize, threads: usize| {
+        (0..3)
+            .map(|_| run(n, threads))
+            .fold(f64::INFINITY, f64::min)
+    };
     let per_run: Vec<(usize, f64)> = [10, 100, 1000]
         .iter()
-        .map(|&n| (n, run(n, 2) / n as f64))
+        .map(|&n| (n, best(n, 2) / n as f64))
         .collect();
-    let t1 = run(1000, 1);
-    let t2 = per_run[2].1 * 1000.0;
+    let (mut t1, mut t2) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..3 {
+        t1 = t1.min(run(1000, 1));
+        t2 = t2.min(run(1000, 2));
+    }
     let flat: Vec<String> = per_run
         .iter()
         .map(|(n, c)| format!("N = {n}: {:.2} ms/run ({:.2})", 1e3 * c, c / per_run[0].1))
