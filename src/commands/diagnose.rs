@@ -53,6 +53,9 @@ fn diagnose_model(a: &NewDiagnoseArgs) -> Result<()> {
     let path = a.model.as_deref().ok_or_else(|| {
         Error::Usage("diagnose needs a model: servoscope diagnose MODEL --data FILE.csv".into())
     })?;
+    for out in [&a.plan, &a.out.json].into_iter().flatten() {
+        guard_output(path, out)?;
+    }
     let inputs = plan_inputs(path, &a.data, &a.sim, None)?;
     let only: Vec<String> = a.only.iter().map(|e| e.id.to_string()).collect();
     let job = Job::open(&inputs, &only)?;
@@ -62,7 +65,6 @@ fn diagnose_model(a: &NewDiagnoseArgs) -> Result<()> {
     let prepared = run.prepare()?;
     if let Some(plan) = &a.plan {
         status.finish();
-        guard_output(path, plan)?;
         let n = prepared.jobs.len();
         DiagnosisPlan {
             inputs,
