@@ -91,7 +91,7 @@ pub fn calibrate(
 ) -> Result<Calibration> {
     let c = Calibrator::new(model, registry, exps, sim, overrides, options)?;
     let fits = c.fit_starts(0..c.starts.len(), progress);
-    let best = best_start(
+    let best = lowest_chi2(
         fits.iter()
             .map(|(k, f)| (*k, f.as_ref().map(|f| f.chi2_after))),
     );
@@ -108,7 +108,7 @@ pub fn calibrate(
 
 /// The start with the lowest final chi-square (the first on a tie), of the fits that
 /// succeeded.
-pub fn best_start(fits: impl Iterator<Item = (usize, Option<f64>)>) -> Option<usize> {
+pub fn lowest_chi2(fits: impl Iterator<Item = (usize, Option<f64>)>) -> Option<usize> {
     fits.filter_map(|(k, chi2)| Some((k, chi2?)))
         .filter(|(_, chi2)| !chi2.is_nan())
         .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
@@ -286,7 +286,7 @@ impl CalibrationPlan {
             ));
         }
         let fits = assemble(self.starts, items, |k| format!("start {k}"))?;
-        Ok(best_start(
+        Ok(lowest_chi2(
             fits.into_iter().map(|(k, c)| (k, c.map(|c| c.0))),
         ))
     }

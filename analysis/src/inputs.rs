@@ -63,16 +63,29 @@ impl Inputs {
 
     /// The model's simulation settings with the plan's overrides.
     pub fn settings(&self, model: &Model) -> Simulation {
-        let mut sim =
-            model
-                .diagram
-                .simulation
-                .overridden(self.solver.as_deref(), self.dt, self.rtol);
-        if let Some(h) = self.output_dt {
-            sim.output_dt = h;
-        }
-        sim
+        settings(
+            model,
+            self.solver.as_deref(),
+            self.dt,
+            self.rtol,
+            self.output_dt,
+        )
     }
+}
+
+/// The model's simulation settings with the given overrides.
+pub fn settings(
+    model: &Model,
+    solver: Option<&str>,
+    dt: Option<f64>,
+    rtol: Option<f64>,
+    output_dt: Option<f64>,
+) -> Simulation {
+    let mut sim = model.diagram.simulation.overridden(solver, dt, rtol);
+    if let Some(h) = output_dt {
+        sim.output_dt = h;
+    }
+    sim
 }
 
 /// The experiments of a suite and of CSV files, those whose names match `select` when

@@ -30,14 +30,7 @@ pub fn overrides(a: &SimArgs) -> Scope {
 
 /// The model's simulation settings with the command-line overrides.
 pub fn settings(model: &Model, a: &SimArgs) -> Simulation {
-    let mut sim = model
-        .diagram
-        .simulation
-        .overridden(a.solver.as_deref(), a.dt, a.rtol);
-    if let Some(h) = a.output_dt {
-        sim.output_dt = h;
-    }
-    sim
+    servoscope_analysis::inputs::settings(model, a.solver.as_deref(), a.dt, a.rtol, a.output_dt)
 }
 
 /// Every experiment named by `--data` or `--suite`, those of `--runs` when given.
