@@ -30,9 +30,9 @@ fn hopsan_position(path: &Path) -> (Vec<f64>, Vec<f64>) {
     (t, x)
 }
 
-/// Our position at the times `t`, with the model's solver settings and the given
+/// Our `channel` at the times `t`, with the model's solver settings and the given
 /// tolerances.
-fn ours(t: &[f64], rtol: f64, atol: f64) -> Vec<f64> {
+fn ours(t: &[f64], rtol: f64, atol: f64, channel: &str) -> Vec<f64> {
     let model = Model::load(&root().join("models/position_servo_hopsan.ron")).unwrap();
     let mut c = model
         .compile(&servoscope_blocks::registry(), &Scope::new())
@@ -48,7 +48,7 @@ fn ours(t: &[f64], rtol: f64, atol: f64) -> Vec<f64> {
     };
     let mut inputs = Inputs::none(&c);
     let tr = simulate(&mut c, &sim, &mut inputs, &spec, &mut |_| true).unwrap();
-    tr.channel("x").unwrap().to_vec()
+    tr.channel(channel).unwrap().to_vec()
 }
 
 #[test]
@@ -65,7 +65,7 @@ fn position_matches_hopsan_and_hopsan_converges_towards_us() {
         .collect();
     // Default settings against Hopsan's finest step.
     let (_, t5, x5) = &runs[2];
-    let e_default = nrmse(x5, &ours(t5, 1e-6, 1e-6));
+    let e_default = nrmse(x5, &ours(t5, 1e-6, 1e-6, "x"));
     eprintln!(
         "NRMSE against Hopsan 1e-5 s (default tolerances): {:.3} %",
         100.0 * e_default
@@ -73,7 +73,7 @@ fn position_matches_hopsan_and_hopsan_converges_towards_us() {
     // Our converged answer (rtol 1e-9) against each Hopsan step size.
     let mut errors = Vec::new();
     for (ts, t, x) in &runs {
-        let e = nrmse(&ours(t, 1e-9, 1e-9), x);
+        let e = nrmse(&ours(t, 1e-9, 1e-9, "x"), x);
         eprintln!(
             "Hopsan Ts {ts}: NRMSE against our converged run {:.3} %",
             100.0 * e
@@ -88,5 +88,30 @@ fn position_matches_hopsan_and_hopsan_converges_towards_us() {
     assert!(
         errors[2] < 0.002 && errors[1] > 0.004 && errors[0] > 0.015,
         "{errors:?}"
+    );
+}
+
+/// The relief valve's opening rests on its lower limit until the supply pressure reaches
+/// the cracking pressure (at 1.09 s). The corners of its limited lag are located events,
+/// so the supply pressure converges as the tolerance tightens: between atol 1e-8 and 1e-9 it moves by 1.5e-7 of its peak (measured), where
+/// a solver stepping over the corners left 2.4e-6.
+#[test]
+fn supply_pressure_converges_through_the_relief_valves_corners() {
+    let t: Vec<f64> = (0..=3000).map(|k| k as f64 * 1e-3).collect();
+    let coarse = ours(&t, 1e-9, 1e-8, "p_s");
+    let fine = ours(&t, 1e-9, 1e-9, "p_s");
+    let peak = fine.iter().fold(0.0_f64, |m, p| m.max(p.abs()));
+    let moved = coarse
+        .iter()
+        .zip(&fine)
+        .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(
+        peak > 1.9e7,
+        "the relief valve never opened: peak {peak:e} Pa"
+    );
+    assert!(
+        moved < 5e-7 * peak,
+        "p_s moved by {:.1e} of its peak",
+        moved / peak
     );
 }

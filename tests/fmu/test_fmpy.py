@@ -162,29 +162,12 @@ def test_ddv_driven_by_fmpy_matches_run(models, fmus, tmp_path, fmi, signal):
     assert_match(fmu, run, outputs_of(fmu))
 
 
-SUPPLY = "p_s"  # the servo's supply pressure, behind its relief valve
-
-
 @pytest.mark.parametrize("fmi", ["3", "2"])
 def test_hopsan_servo_matches_run(models, fmus, tmp_path, fmi):
-    t = grid(1.5)  # the model's reference steps at 1 s
+    t = grid(1.5)  # the model's reference steps at 1 s; the relief valve opens at 1.09 s
     fmu = run_fmu(fmus["position_servo_hopsan", fmi], t, None)
     run = run_servoscope(models["position_servo_hopsan"], t, None, tmp_path)
-    assert_match(fmu, run, [n for n in outputs_of(fmu) if n != SUPPLY])
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="the supply pressure differs by 1.8e-6 of its peak (1e-6 asked) while the relief "
-    "valve opens, 1.09-1.10 s; tightening atol to 1e-10 makes it 7e-6, so it is the relief's "
-    "non-smooth flow met at other points by the two step sequences, not the tolerance",
-)
-@pytest.mark.parametrize("fmi", ["3", "2"])
-def test_hopsan_servo_supply_pressure_matches_run(models, fmus, tmp_path, fmi):
-    t = grid(1.5)
-    fmu = run_fmu(fmus["position_servo_hopsan", fmi], t, None)
-    run = run_servoscope(models["position_servo_hopsan"], t, None, tmp_path)
-    assert_match(fmu, run, [SUPPLY])
+    assert_match(fmu, run, outputs_of(fmu))
 
 
 @pytest.mark.parametrize("fmi", ["3", "2"])

@@ -108,7 +108,11 @@ pub const CHECK_VALVE: BlockKind = BlockKind {
 /// forces); static opening `x_s = (p1 - p_max) / (Cs + max(p1 - p2, 0) Cf)`;
 /// `tau dxr/dt = x_s/x0max - xr` with the lag's *output* limited to `0 <= xr <= 1` (a
 /// limited integrator: it stops at a limit while the drive pushes outwards, and leaves
-/// it as soon as the drive turns). The static opening itself is not clamped, so a large
+/// it as soon as the drive turns). Both corners are located events: per limit, the
+/// event function is the distance to it while the opening is inside, and the drive
+/// while the opening rests on it; arriving clamps the state onto the limit. So every
+/// solver, and every sequence of communication points, meets the corners at the same
+/// instants. The static opening itself is not clamped, so a large
 /// overshoot opens the valve fast: from closed, full opening takes
 /// `tau ln(a / (a - 1))` with `a = x_s/x0max > 1`.
 /// `q = x0 dp / (dp^2 + dp_tr^2)^(1/4)` (the shared regularised orifice law with
@@ -135,12 +139,34 @@ impl Block for ReliefValve {
         y[1] = xr;
     }
     fn derivatives(&self, io: &Io, dx: &mut [f64]) {
-        let (p1, p2, xr) = (io.u[0], io.u[1], io.x[0]);
-        let b1 = self.cs + (p1 - p2).max(0.0) * self.cf;
-        let xs = (p1 - self.p_max) / b1;
-        let rate = (xs / self.x0max - xr) / self.tau;
+        let xr = io.x[0];
+        let rate = self.drive(io.u, xr);
         let held = (xr >= 1.0 && rate > 0.0) || (xr <= 0.0 && rate < 0.0);
         dx[0] = if held { 0.0 } else { rate };
+    }
+    fn zero_crossings(&self, io: &Io, g: &mut [f64]) {
+        let xr = io.x[0];
+        let rate = self.drive(io.u, xr);
+        g[SHUT] = if xr <= 0.0 { rate } else { xr };
+        g[FULL] = if xr >= 1.0 { -rate } else { 1.0 - xr };
+    }
+    fn on_zero_crossing(&mut self, _k: usize, _t: f64, _u: &[f64], x: &mut [f64], _d: &mut [f64]) {
+        x[0] = x[0].clamp(0.0, 1.0);
+    }
+}
+
+/// Event functions of the opening's two limits.
+const SHUT: usize = 0;
+const FULL: usize = 1;
+
+impl ReliefValve {
+    /// `dxr/dt` of the unlimited lag.
+    #[inline]
+    fn drive(&self, u: &[f64], xr: f64) -> f64 {
+        let (p1, p2) = (u[0], u[1]);
+        let b1 = self.cs + (p1 - p2).max(0.0) * self.cf;
+        let xs = (p1 - self.p_max) / b1;
+        (xs / self.x0max - xr) / self.tau
     }
 }
 
@@ -178,7 +204,8 @@ fn build_relief(p: &Params) -> ParamResult<Built> {
         .input("p2", Quantity::Pressure, "pressure on the low side")
         .output("q", Quantity::Flow, "flow from the high to the low side")
         .output("xv", Quantity::Signal, "opening fraction 0..1")
-        .state("xr", Quantity::Signal);
+        .state("xr", Quantity::Signal)
+        .zero_crossings(2);
     Ok(Built::new(
         spec,
         ReliefValve {
