@@ -223,12 +223,13 @@ struct Hidden<'a> {
     values: &'a [(&'a str, f64)],
 }
 
-/// A model's own experiments, synthesised from a truth with `hidden` (or nothing), with
-/// white noise of `noise` per channel.
+/// A model's own experiments, synthesised from a truth with `hidden` (or nothing) and the
+/// parameter values `off`, with white noise of `noise` per channel.
 fn synthetic_suite(
     model: &Model,
     inputs: &[servoscope_analysis::io::Table],
     hidden: Option<&Hidden>,
+    off: &Scope,
     noise: &[(&str, f64)],
     seed: u64,
 ) -> Vec<Experiment> {
@@ -244,9 +245,7 @@ fn synthetic_suite(
     inputs
         .iter()
         .enumerate()
-        .map(|(k, t)| {
-            synthesize(&truth, &reg, &Scope::new(), t, noise, seed + k as u64, &sim).unwrap()
-        })
+        .map(|(k, t)| synthesize(&truth, &reg, off, t, noise, seed + k as u64, &sim).unwrap())
         .collect()
 }
 
@@ -282,11 +281,45 @@ fn servo() -> Model {
 
 const SERVO_NOISE: [(&str, f64); 3] = [("x", 1e-4), ("pa", 2e4), ("pb", 2e4)];
 
-fn servo_case(hidden: Option<Hidden>, expected: &str) {
-    let model = servo();
-    let exps = synthetic_suite(&model, &servo_inputs(), hidden.as_ref(), &SERVO_NOISE, 900);
-    let d = run(&model, &exps, &format!("position servo, {hidden:?}"));
+/// An actuator of the generality cases: its model, its experiments' inputs, the truth's
+/// values of parameters that calibration must find, its sensors' noise and the
+/// synthesis seed.
+struct Actuator {
+    name: &'static str,
+    model: fn() -> Model,
+    inputs: fn() -> Vec<servoscope_analysis::io::Table>,
+    off: &'static [(&'static str, f64)],
+    noise: &'static [(&'static str, f64)],
+    seed: u64,
+}
+
+/// Diagnoses the actuator's experiments synthesised with `hidden` (or nothing).
+fn generality_case(a: &Actuator, hidden: Option<Hidden>, expected: &str) {
+    let model = (a.model)();
+    let off: Scope = a.off.iter().map(|(k, v)| (k.to_string(), *v)).collect();
+    let exps = synthetic_suite(
+        &model,
+        &(a.inputs)(),
+        hidden.as_ref(),
+        &off,
+        a.noise,
+        a.seed,
+    );
+    let d = run(&model, &exps, &format!("{}, {hidden:?}", a.name));
     assert_eq!(d.verdict, expected, "{}", d.summary);
+}
+
+const SERVO: Actuator = Actuator {
+    name: "position servo",
+    model: servo,
+    inputs: servo_inputs,
+    off: &[],
+    noise: &SERVO_NOISE,
+    seed: 900,
+};
+
+fn servo_case(hidden: Option<Hidden>, expected: &str) {
+    generality_case(&SERVO, hidden, expected);
 }
 
 #[test]
@@ -322,6 +355,107 @@ fn position_servo_friction_is_found() {
         values: &[("mass_Fc", 300.0), ("mass_Fs", 500.0), ("mass_vs", 0.01)],
     };
     servo_case(Some(hidden), "stribeck_friction");
+}
+
+/// Hussain's electrohydrostatic actuator (models/eha_hussain.ron): a motor-driven pump
+/// moves oil between the chambers, no valve; the second architecture of the generality
+/// cases.
+fn eha() -> Model {
+    Model::load(&common::root().join("models/eha_hussain.ron")).unwrap()
+}
+
+/// Position commands for the EHA at 1 kHz, 1 s each: two steps, a sine, and a position
+/// held against a load step.
+fn eha_inputs() -> Vec<servoscope_analysis::io::Table> {
+    use std::f64::consts::PI;
+    type Shape = (&'static str, fn(f64) -> f64, fn(f64) -> f64);
+    let shapes: [Shape; 4] = [
+        ("step_large", |t| if t < 0.1 { 0.0 } else { 0.01 }, |_| 0.0),
+        ("step_small", |t| if t < 0.1 { 0.0 } else { 1e-3 }, |_| 0.0),
+        ("sine", |t| 5e-3 * (2.0 * PI * 2.0 * t).sin(), |_| 0.0),
+        (
+            "load_step",
+            |t| if t < 0.1 { 0.0 } else { 5e-3 },
+            |t| if t < 0.5 { 0.0 } else { -2e3 },
+        ),
+    ];
+    shapes
+        .iter()
+        .map(|(name, x_cmd, f_load)| {
+            let time: Vec<f64> = (0..=1000).map(|k| k as f64 * 1e-3).collect();
+            let mut cols = indexmap::IndexMap::new();
+            cols.insert(
+                "x_cmd".to_string(),
+                time.iter().map(|&t| x_cmd(t)).collect(),
+            );
+            cols.insert(
+                "f_load".to_string(),
+                time.iter().map(|&t| f_load(t)).collect(),
+            );
+            servoscope_analysis::io::Table::from_si(&format!("{name}.csv"), time, cols)
+        })
+        .collect()
+}
+
+const EHA_NOISE: [(&str, f64); 5] = [
+    ("x", 1e-5),
+    ("omega", 0.5),
+    ("i", 0.05),
+    ("pa", 1e4),
+    ("pb", 1e4),
+];
+
+const EHA: Actuator = Actuator {
+    name: "EHA",
+    model: eha,
+    inputs: eha_inputs,
+    // Bulk modulus 12.5 % low and mass 12.5 % high: calibration starts off the truth.
+    off: &[("beta", 1.05e9), ("M", 22.5)],
+    noise: &EHA_NOISE,
+    seed: 700,
+};
+
+fn eha_case(hidden: Option<Hidden>, expected: &str) {
+    generality_case(&EHA, hidden, expected);
+}
+
+#[test]
+fn eha_without_an_effect_says_none() {
+    eha_case(None, "none");
+}
+
+#[test]
+fn eha_sensor_lag_is_found() {
+    let hidden = Hidden {
+        effect: "sensor_lag",
+        block: "sensor",
+        values: &[("sensor_tau_s", 0.004)],
+    };
+    eha_case(Some(hidden), "sensor_lag");
+}
+
+#[test]
+fn eha_leakage_is_found() {
+    let hidden = Hidden {
+        effect: "piston_leakage",
+        block: "cylinder",
+        values: &[("cylinder_C_l", 5e-12)],
+    };
+    eha_case(Some(hidden), "piston_leakage");
+}
+
+#[test]
+fn eha_friction_is_found() {
+    let hidden = Hidden {
+        effect: "stribeck_friction",
+        block: "piston",
+        values: &[
+            ("piston_Fc", 200.0),
+            ("piston_Fs", 350.0),
+            ("piston_vs", 5e-3),
+        ],
+    };
+    eha_case(Some(hidden), "stribeck_friction");
 }
 
 /// Two hidden effects, found one per round: the error ends within 1.2 times the truth's
