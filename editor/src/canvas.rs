@@ -9,9 +9,10 @@
 use crate::edit::Target;
 use crate::palette::{grouped, ports, PaletteDrag};
 use crate::ports::{Interfaces, PortView};
+use crate::symbols::symbol;
 use egui::emath::TSTransform;
 use egui::{Color32, Id, Modifiers, PointerButton, Pos2, Rect, Sense, Stroke, Ui};
-use egui_snarl::ui::{PinInfo, SnarlStyle, SnarlViewer, SnarlWidget};
+use egui_snarl::ui::{PinInfo, SnarlStyle, SnarlViewer, SnarlWidget, WireStyle};
 use egui_snarl::{InPin, InPinId, NodeId, OutPin, OutPinId, Snarl};
 use servoscope_engine::diagram::Diagram;
 use servoscope_engine::{Quantity, Registry};
@@ -19,6 +20,9 @@ use std::collections::{HashMap, HashSet};
 
 /// The snarl widget id (selection lives in egui memory under it).
 pub const CANVAS_ID: &str = "servoscope-canvas";
+
+/// Size of a block's symbol between its pins.
+const SYMBOL_SIZE: egui::Vec2 = egui::vec2(64.0, 36.0);
 
 /// What a node stands for.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
@@ -425,6 +429,7 @@ impl Canvas {
         let style = SnarlStyle {
             collapsible: Some(false),
             pin_placement: Some(egui_snarl::ui::PinPlacement::Edge),
+            wire_style: Some(WireStyle::AxisAligned { corner_radius: 0.0 }),
             ..SnarlStyle::new()
         };
         let widget = SnarlWidget::new().id(id).style(style);
@@ -580,6 +585,23 @@ impl SnarlViewer<NodeView> for Viewer<'_> {
             default.stroke(Stroke::new(2.5, Color32::from_rgb(80, 220, 120)))
         } else {
             default
+        }
+    }
+
+    fn has_body(&mut self, node: &NodeView) -> bool {
+        matches!(node.node, NodeRef::Block(_)) && symbol(&node.kind).is_some()
+    }
+
+    fn show_body(
+        &mut self,
+        node: NodeId,
+        _inputs: &[InPin],
+        _outputs: &[OutPin],
+        ui: &mut Ui,
+        snarl: &mut Snarl<NodeView>,
+    ) {
+        if let Some(s) = symbol(&snarl[node].kind) {
+            s.show(ui, SYMBOL_SIZE);
         }
     }
 

@@ -24,6 +24,7 @@ pub mod prompts;
 pub mod runner;
 pub mod scopes;
 pub mod status_bar;
+pub mod symbols;
 pub mod tuning;
 pub mod welcome;
 

@@ -1,9 +1,14 @@
 //! The block palette: the model's ports, then every registry kind grouped by category,
-//! searchable; click a kind to add it, or drag it onto the canvas.
+//! searchable; click a kind to add it, or drag it onto the canvas. Hydraulic kinds show
+//! their ISO 1219 symbol.
 
+use crate::symbols::symbol;
 use egui::Ui;
 use indexmap::IndexMap;
 use servoscope_engine::{BlockKind, Registry};
+
+/// Room for a kind's symbol before its name (empty for kinds without one).
+const ICON_SIZE: egui::Vec2 = egui::vec2(22.0, 16.0);
 
 /// Payload of a palette drag: the kind's name.
 #[derive(Clone, Debug)]
@@ -109,7 +114,15 @@ impl Palette {
 /// One palette button: click to add, drag onto the canvas to place; true if clicked.
 fn entry(ui: &mut Ui, name: &'static str, summary: &str) -> bool {
     let button = egui::Button::new(name).sense(egui::Sense::click_and_drag());
-    let r = ui.add(button).on_hover_text(summary);
+    let r = ui
+        .horizontal(|ui| {
+            match symbol(name) {
+                Some(s) => s.show(ui, ICON_SIZE),
+                None => ui.add_space(ICON_SIZE.x),
+            }
+            ui.add(button).on_hover_text(summary)
+        })
+        .inner;
     r.dnd_set_drag_payload(PaletteDrag(name));
     if r.dragged() {
         egui::Tooltip::always_open(
