@@ -123,6 +123,15 @@ impl ExplicitGuard {
         x: &[f64],
     ) -> Result<(), SimError> {
         let scales = model.state_scales();
+        // A branch-free pass (NaN fails the comparison too); the search for the state
+        // to name runs only once one is out.
+        let within = x
+            .iter()
+            .zip(scales)
+            .fold(true, |ok, (x, s)| ok & (x.abs() <= DIVERGED * s));
+        if within {
+            return Ok(());
+        }
         let out_of_bounds = |i: usize| !x[i].is_finite() || x[i].abs() > DIVERGED * scales[i];
         let Some(i) = (0..x.len()).find(|&i| out_of_bounds(i)) else {
             return Ok(());
