@@ -338,6 +338,11 @@ impl App {
         !self.clip.is_empty()
     }
 
+    /// The shown diagram's wires on their routes, and its blocks (canvas coordinates).
+    pub fn wire_routes(&self) -> (&[crate::wires::Wire], Vec<egui::Rect>) {
+        self.canvas.routes()
+    }
+
     /// Blocks an applied effect changed, on the shown diagram.
     pub fn changed_blocks(&self) -> &[String] {
         match (&self.changed, self.tab()) {

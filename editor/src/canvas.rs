@@ -1,5 +1,6 @@
 //! The diagram as an egui-snarl graph: blocks (and root ports) are nodes with typed
-//! pins, wires are snarl wires. The graph follows the diagram when it changes; what the
+//! pins, wires are snarl wires, drawn on routes around the blocks ([`crate::wires`]).
+//! The graph follows the diagram when it changes; what the
 //! user does on it comes back as [`Action`]s for the document to apply.
 //! Each shown diagram (a tab's model or one of its inline subsystems) has its own graph
 //! with its own pan, zoom and selection. A block keeps its node id for as long as it
@@ -10,9 +11,11 @@ use crate::edit::Target;
 use crate::palette::{grouped, ports, PaletteDrag};
 use crate::ports::{Interfaces, PortView};
 use crate::symbols::symbol;
+use crate::wires::{PinEnd, Placement, Recorder, RoutedPin, Wire, Wires};
 use egui::emath::TSTransform;
-use egui::{Color32, Id, Modifiers, PointerButton, Pos2, Rect, Sense, Stroke, Ui};
-use egui_snarl::ui::{PinInfo, SnarlStyle, SnarlViewer, SnarlWidget, WireStyle};
+use egui::layers::ShapeIdx;
+use egui::{Color32, Id, Modifiers, Painter, PointerButton, Pos2, Rect, Sense, Shape, Stroke, Ui};
+use egui_snarl::ui::{BackgroundPattern, PinInfo, SnarlStyle, SnarlViewer, SnarlWidget, WireStyle};
 use egui_snarl::{InPin, InPinId, NodeId, OutPin, OutPinId, Snarl};
 use servoscope_engine::diagram::Diagram;
 use servoscope_engine::{Quantity, Registry};
@@ -193,6 +196,37 @@ struct Graph {
     revision: Option<u64>,
     positions: HashMap<NodeId, Pos2>,
     to_global: TSTransform,
+    /// Where the last frame put the blocks and pins.
+    placement: Placement,
+    wires: Wires,
+}
+
+impl Graph {
+    /// Routes and paints the wires into `slot` (behind the nodes); returns the cut of
+    /// the wire under `pointer` if it was right-clicked.
+    fn draw_wires(
+        &mut self,
+        slot: Option<(Painter, ShapeIdx)>,
+        pointer: Option<Pos2>,
+        ctx: &egui::Context,
+    ) -> Option<Action> {
+        let connections: Vec<(OutPinId, InPinId)> = self.snarl.wires().collect();
+        self.wires.update(&self.placement, &connections);
+        let hovered = pointer
+            .and_then(|p| self.wires.under(p, self.to_global, &self.placement))
+            .map(|w| (w.from, w.to));
+        if let Some((painter, idx)) = slot {
+            painter.set(idx, self.wires.shapes(hovered));
+        }
+        let (from, to) = hovered?;
+        if !ctx.input(|i| i.pointer.secondary_clicked()) {
+            return None;
+        }
+        Some(Action::Disconnect {
+            from: self.snarl[from.node].output_end(from.output),
+            to: self.snarl[to.node].input_end(to.input),
+        })
+    }
 }
 
 impl Default for Graph {
@@ -203,6 +237,8 @@ impl Default for Graph {
             revision: None,
             positions: HashMap::new(),
             to_global: TSTransform::IDENTITY,
+            placement: Placement::default(),
+            wires: Wires::default(),
         }
     }
 }
@@ -404,6 +440,15 @@ impl Canvas {
         }
     }
 
+    /// The wires of the shown graph on their routes, and its blocks (canvas coordinates).
+    pub fn routes(&self) -> (&[Wire], Vec<Rect>) {
+        let shown = self.shown.as_ref();
+        match shown.and_then(|k| self.graphs.get(&(k.tab, k.view.clone()))) {
+            Some(g) => (g.wires.routes(), g.placement.blocks().collect()),
+            None => (&[], Vec::new()),
+        }
+    }
+
     /// Drops the graphs of a closed tab.
     pub fn forget(&mut self, tab: u64) {
         self.graphs.retain(|(t, _), _| *t != tab);
@@ -417,6 +462,15 @@ impl Canvas {
         let graph = self.graphs.entry((key.tab, key.view.clone())).or_default();
         let double_click = ui.input(|i| i.pointer.button_double_clicked(PointerButton::Primary))
             && ui.rect_contains_pointer(ui.max_rect());
+        // The pointer on the canvas, under no menu, popup or window.
+        let free = |p: &Pos2| {
+            ui.max_rect().contains(*p)
+                && (ui.ctx().layer_id_at(*p)).is_none_or(|l| l.order == egui::Order::Background)
+        };
+        let pointer = ui.ctx().pointer_hover_pos().filter(free);
+        let recorder = Recorder::default();
+        let press = ui.input(|i| i.pointer.primary_down().then(|| i.pointer.press_origin()));
+        let press = press.flatten().map(|p| graph.to_global.inverse() * p);
         let mut viewer = Viewer {
             registry,
             marks: *marks,
@@ -424,6 +478,12 @@ impl Canvas {
             to_global: graph.to_global,
             double_click,
             open: None,
+            recorder: recorder.clone(),
+            press,
+            wire_slot: None,
+            wire_hovered: pointer
+                .and_then(|p| graph.wires.under(p, graph.to_global, &graph.placement))
+                .is_some(),
         };
         let id = key.widget_id();
         let style = SnarlStyle {
@@ -442,10 +502,13 @@ impl Canvas {
             ui.ctx().input_mut(|i| i.modifiers = modifiers);
         }
         graph.to_global = viewer.to_global;
+        graph.placement = recorder.take();
+        let cut = graph.draw_wires(viewer.wire_slot.take(), pointer, ui.ctx());
         let mut out = Output {
             actions: viewer.actions,
             ..Default::default()
         };
+        out.actions.extend(cut);
         out.actions.extend(viewer.open.map(Action::Open));
         if let Some(drag) = response.dnd_release_payload::<PaletteDrag>() {
             if let Some(p) = ui.ctx().pointer_interact_pos() {
@@ -508,6 +571,14 @@ struct Viewer<'a> {
     double_click: bool,
     /// The subsystem under that double-click (the topmost node wins).
     open: Option<String>,
+    /// Where this frame's blocks and pins go, for the wires.
+    recorder: Recorder,
+    /// Where the held primary button was pressed (canvas coordinates).
+    press: Option<Pos2>,
+    /// The place behind the nodes where the wires are painted.
+    wire_slot: Option<(Painter, ShapeIdx)>,
+    /// The pointer is on a wire: a right-click cuts it and opens no menu.
+    wire_hovered: bool,
 }
 
 /// A pin's name, with its quantity and unit on hover; right-click for its menu.
@@ -538,6 +609,22 @@ impl Viewer<'_> {
         let a = &snarl[from.id.node];
         let b = &snarl[to.id.node];
         (a.output_end(from.id.output), b.input_end(to.id.input))
+    }
+
+    fn cut(&mut self, from: &OutPin, to: &InPin, snarl: &Snarl<NodeView>) {
+        let (from, to) = self.ends(from, to, snarl);
+        self.actions.push(Action::Disconnect { from, to });
+    }
+
+    /// The pin of port `p`, reporting where it is drawn.
+    fn routed(&self, p: &PortView, end: PinEnd) -> RoutedPin {
+        RoutedPin {
+            info: pin_info(p),
+            colour: quantity_colour(p.quantity),
+            end,
+            recorder: self.recorder.clone(),
+            press: self.press,
+        }
     }
 }
 
@@ -631,7 +718,7 @@ impl SnarlViewer<NodeView> for Viewer<'_> {
                 self.probe_menu(&r, &from);
             }
         }
-        pin_info(p)
+        self.routed(p, PinEnd::In(pin.id))
     }
 
     fn show_output(
@@ -646,7 +733,7 @@ impl SnarlViewer<NodeView> for Viewer<'_> {
             let r = pin_label(ui, p);
             self.probe_menu(&r, &v.output_end(pin.id.output));
         }
-        pin_info(p)
+        self.routed(p, PinEnd::Out(pin.id))
     }
 
     fn connect(&mut self, from: &OutPin, to: &InPin, snarl: &mut Snarl<NodeView>) {
@@ -659,27 +746,39 @@ impl SnarlViewer<NodeView> for Viewer<'_> {
         }
     }
 
-    fn disconnect(&mut self, from: &OutPin, to: &InPin, snarl: &mut Snarl<NodeView>) {
-        let (from, to) = self.ends(from, to, snarl);
-        self.actions.push(Action::Disconnect { from, to });
-    }
+    /// egui-snarl's right-click on its own wire path, which is not where the wire is
+    /// drawn: ignored (the canvas cuts the wire under the pointer on its route).
+    fn disconnect(&mut self, _from: &OutPin, _to: &InPin, _snarl: &mut Snarl<NodeView>) {}
 
     fn drop_inputs(&mut self, pin: &InPin, snarl: &mut Snarl<NodeView>) {
         for r in &pin.remotes {
-            let from = snarl.out_pin(*r);
-            self.disconnect(&from, pin, snarl);
+            self.cut(&snarl.out_pin(*r), pin, snarl);
         }
     }
 
     fn drop_outputs(&mut self, pin: &OutPin, snarl: &mut Snarl<NodeView>) {
         for r in &pin.remotes {
-            let to = snarl.in_pin(*r);
-            self.disconnect(pin, &to, snarl);
+            self.cut(pin, &snarl.in_pin(*r), snarl);
         }
     }
 
     fn has_graph_menu(&mut self, _pos: Pos2, _snarl: &mut Snarl<NodeView>) -> bool {
-        true
+        !self.wire_hovered
+    }
+
+    fn draw_background(
+        &mut self,
+        background: Option<&BackgroundPattern>,
+        viewport: &Rect,
+        snarl_style: &SnarlStyle,
+        style: &egui::Style,
+        painter: &Painter,
+        _snarl: &Snarl<NodeView>,
+    ) {
+        if let Some(background) = background {
+            background.draw(viewport, snarl_style, style, painter);
+        }
+        self.wire_slot = Some((painter.clone(), painter.add(Shape::Noop)));
     }
 
     fn show_graph_menu(&mut self, pos: Pos2, ui: &mut Ui, _snarl: &mut Snarl<NodeView>) {
@@ -754,6 +853,7 @@ impl SnarlViewer<NodeView> for Viewer<'_> {
         ui: &mut Ui,
         snarl: &mut Snarl<NodeView>,
     ) {
+        self.recorder.borrow_mut().block(node, rect);
         if !self.double_click {
             return;
         }

@@ -21,12 +21,14 @@ pub mod palette;
 pub mod picker;
 pub mod ports;
 pub mod prompts;
+pub mod routing;
 pub mod runner;
 pub mod scopes;
 pub mod status_bar;
 pub mod symbols;
 pub mod tuning;
 pub mod welcome;
+pub mod wires;
 
 pub use app::App;
 pub use command::Command;

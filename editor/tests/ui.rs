@@ -1061,3 +1061,85 @@ fn a_six_experiment_suite_is_run_each_and_diagnosed() {
     let fit = h.state().runs().last().unwrap().fit.clone().unwrap();
     assert!(fit.error() < 1e-6);
 }
+
+/// A mouse click with `button` at `pos`.
+fn click_with(h: &mut Harness<'_, App>, pos: egui::Pos2, button: egui::PointerButton) {
+    h.event(egui::Event::PointerMoved(pos));
+    h.step();
+    for pressed in [true, false] {
+        h.event(egui::Event::PointerButton {
+            pos,
+            button,
+            pressed,
+            modifiers: Modifiers::NONE,
+        });
+        h.step();
+    }
+    h.run();
+}
+
+#[test]
+fn wires_route_around_blocks_and_a_right_click_on_one_cuts_it() {
+    use servoscope_editor::edit::{add_block, connect, Target};
+    use servoscope_editor::routing::{crosses, CLEARANCE};
+    let cfg = tempfile::tempdir().unwrap();
+    let mut h = harness(cfg.path());
+    h.run();
+    // gain1 -> gain3, with gain2 in line between them.
+    let mut d = Diagram::default();
+    for x in [0.0, 250.0, 500.0] {
+        add_block(&mut d, "gain", (x, 0.0));
+    }
+    connect(&mut d, "gain1.y", &Target::Input("gain3.u".into()));
+    let doc = servoscope_editor::document::Document::new(d, None);
+    h.state_mut().add_document(doc);
+    h.run();
+
+    let (wires, blocks) = h.state().wire_routes();
+    assert_eq!((wires.len(), blocks.len()), (1, 3));
+    let path = wires[0].path.clone();
+    let (from, to) = (path[0], path[path.len() - 1]);
+    assert_eq!(
+        from.y, to.y,
+        "the pins are level: a straight wire would cross gain2"
+    );
+    assert!(path.len() >= 6, "the wire bends round gain2: {path:?}");
+    for s in path[1..path.len() - 1].windows(2) {
+        for b in &blocks {
+            let w = b.expand(CLEARANCE - 0.5);
+            assert!(!crosses(s[0], s[1], w), "{s:?} runs through {b:?}");
+        }
+    }
+
+    // Right-click the middle of the detour, on the screen: the wire is cut.
+    let detour = path
+        .windows(2)
+        .find(|s| s[0].y == s[1].y && s[0].y != from.y)
+        .expect("a horizontal run off the pins' line");
+    let key = servoscope_editor::canvas::Key {
+        tab: h.state().tab().unwrap().id,
+        view: h.state().tab().unwrap().view.clone(),
+        ..Default::default()
+    };
+    let zoom = h.ctx.layer_transform_to_global(key.layer()).unwrap();
+    let on_wire = zoom * egui::pos2((detour[0].x + detour[1].x) / 2.0, detour[0].y);
+    let wired = |h: &Harness<'_, App>| {
+        let d = &h.state().doc().unwrap().diagram;
+        d.wires.iter().any(|w| w.to == ["gain3.u"])
+    };
+    // Beside the wire, a right-click cuts nothing.
+    click_with(
+        &mut h,
+        on_wire + egui::vec2(0.0, 25.0),
+        egui::PointerButton::Secondary,
+    );
+    h.key_press(Key::Escape);
+    h.run();
+    assert!(wired(&h), "a right-click beside the wire left it");
+    click_with(&mut h, on_wire, egui::PointerButton::Secondary);
+    assert!(!wired(&h), "the right-clicked wire is cut");
+    assert!(h.state().wire_routes().0.is_empty());
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    h.run();
+    assert!(wired(&h), "undo brings it back");
+}
