@@ -199,17 +199,27 @@ struct Graph {
     /// Where the last frame put the blocks and pins.
     placement: Placement,
     wires: Wires,
+    wire_menu: Option<WireMenu>,
+}
+
+/// The menu of a right-clicked wire: where it opened (screen) and which wire.
+struct WireMenu {
+    at: Pos2,
+    from: OutPinId,
+    to: InPinId,
+    /// Opened this frame (the click that opened it is not a click elsewhere).
+    fresh: bool,
 }
 
 impl Graph {
-    /// Routes and paints the wires into `slot` (behind the nodes); returns the cut of
-    /// the wire under `pointer` if it was right-clicked.
+    /// Routes and paints the wires into `slot` (behind the nodes); a right-click on the
+    /// wire under `pointer` opens its menu.
     fn draw_wires(
         &mut self,
         slot: Option<(Painter, ShapeIdx)>,
         pointer: Option<Pos2>,
         ctx: &egui::Context,
-    ) -> Option<Action> {
+    ) {
         let connections: Vec<(OutPinId, InPinId)> = self.snarl.wires().collect();
         self.wires.update(&self.placement, &connections);
         let hovered = pointer
@@ -218,14 +228,57 @@ impl Graph {
         if let Some((painter, idx)) = slot {
             painter.set(idx, self.wires.shapes(hovered));
         }
-        let (from, to) = hovered?;
-        if !ctx.input(|i| i.pointer.secondary_clicked()) {
-            return None;
+        if let (Some((from, to)), Some(at)) = (hovered, pointer) {
+            if ctx.input(|i| i.pointer.secondary_clicked()) {
+                let fresh = true;
+                self.wire_menu = Some(WireMenu {
+                    at,
+                    from,
+                    to,
+                    fresh,
+                });
+            }
         }
-        Some(Action::Disconnect {
-            from: self.snarl[from.node].output_end(from.output),
-            to: self.snarl[to.node].input_end(to.input),
-        })
+    }
+
+    /// Shows the open wire menu: probe the wire's signal, or delete the wire.
+    fn show_wire_menu(&mut self, ctx: &egui::Context, id: Id) -> Option<Action> {
+        let menu = self.wire_menu.as_mut()?;
+        let (Some(a), Some(b)) = (
+            self.snarl.get_node(menu.from.node),
+            self.snarl.get_node(menu.to.node),
+        ) else {
+            self.wire_menu = None;
+            return None;
+        };
+        let from = a.output_end(menu.from.output);
+        let to = b.input_end(menu.to.input);
+        let probes = !matches!(a.node, NodeRef::Inport(_));
+        let mut action = None;
+        let area = egui::Area::new(id.with("wire menu"))
+            .order(egui::Order::Foreground)
+            .fixed_pos(menu.at)
+            .show(ctx, |ui| {
+                egui::Frame::menu(ui.style()).show(ui, |ui| {
+                    let probe = ui.add_enabled(probes, egui::Button::new(format!("Probe {from}")));
+                    if probe
+                        .on_hover_text("record it as an outport: every run plots it")
+                        .clicked()
+                    {
+                        action = Some(Action::Probe(from.clone()));
+                    }
+                    if ui.button("Delete wire").clicked() {
+                        action = Some(Action::Disconnect { from, to });
+                    }
+                });
+            });
+        let escape = ctx.input(|i| i.key_pressed(egui::Key::Escape));
+        let elsewhere = !menu.fresh && area.response.clicked_elsewhere();
+        menu.fresh = false;
+        if action.is_some() || escape || elsewhere {
+            self.wire_menu = None;
+        }
+        action
     }
 }
 
@@ -239,6 +292,7 @@ impl Default for Graph {
             to_global: TSTransform::IDENTITY,
             placement: Placement::default(),
             wires: Wires::default(),
+            wire_menu: None,
         }
     }
 }
@@ -503,12 +557,13 @@ impl Canvas {
         }
         graph.to_global = viewer.to_global;
         graph.placement = recorder.take();
-        let cut = graph.draw_wires(viewer.wire_slot.take(), pointer, ui.ctx());
+        graph.draw_wires(viewer.wire_slot.take(), pointer, ui.ctx());
+        let from_menu = graph.show_wire_menu(ui.ctx(), id);
         let mut out = Output {
             actions: viewer.actions,
             ..Default::default()
         };
-        out.actions.extend(cut);
+        out.actions.extend(from_menu);
         out.actions.extend(viewer.open.map(Action::Open));
         if let Some(drag) = response.dnd_release_payload::<PaletteDrag>() {
             if let Some(p) = ui.ctx().pointer_interact_pos() {
@@ -577,7 +632,7 @@ struct Viewer<'a> {
     press: Option<Pos2>,
     /// The place behind the nodes where the wires are painted.
     wire_slot: Option<(Painter, ShapeIdx)>,
-    /// The pointer is on a wire: a right-click cuts it and opens no menu.
+    /// The pointer is on a wire: a right-click opens the wire's menu, not the canvas's.
     wire_hovered: bool,
 }
 
@@ -747,7 +802,7 @@ impl SnarlViewer<NodeView> for Viewer<'_> {
     }
 
     /// egui-snarl's right-click on its own wire path, which is not where the wire is
-    /// drawn: ignored (the canvas cuts the wire under the pointer on its route).
+    /// drawn: ignored (a right-click on the drawn route opens the wire's menu).
     fn disconnect(&mut self, _from: &OutPin, _to: &InPin, _snarl: &mut Snarl<NodeView>) {}
 
     fn drop_inputs(&mut self, pin: &InPin, snarl: &mut Snarl<NodeView>) {

@@ -1079,7 +1079,7 @@ fn click_with(h: &mut Harness<'_, App>, pos: egui::Pos2, button: egui::PointerBu
 }
 
 #[test]
-fn wires_route_around_blocks_and_a_right_click_on_one_cuts_it() {
+fn wires_route_around_blocks_and_a_right_click_on_one_probes_or_deletes_it() {
     use servoscope_editor::edit::{add_block, connect, Target};
     use servoscope_editor::routing::{crosses, CLEARANCE};
     let cfg = tempfile::tempdir().unwrap();
@@ -1111,7 +1111,7 @@ fn wires_route_around_blocks_and_a_right_click_on_one_cuts_it() {
         }
     }
 
-    // Right-click the middle of the detour, on the screen: the wire is cut.
+    // Right-click the middle of the detour, on the screen: the wire's menu.
     let detour = path
         .windows(2)
         .find(|s| s[0].y == s[1].y && s[0].y != from.y)
@@ -1127,19 +1127,33 @@ fn wires_route_around_blocks_and_a_right_click_on_one_cuts_it() {
         let d = &h.state().doc().unwrap().diagram;
         d.wires.iter().any(|w| w.to == ["gain3.u"])
     };
-    // Beside the wire, a right-click cuts nothing.
+    // Beside the wire, a right-click opens no wire menu.
     click_with(
         &mut h,
         on_wire + egui::vec2(0.0, 25.0),
         egui::PointerButton::Secondary,
     );
+    assert!(h.query_by_label("Delete wire").is_none());
     h.key_press(Key::Escape);
     h.run();
-    assert!(wired(&h), "a right-click beside the wire left it");
     click_with(&mut h, on_wire, egui::PointerButton::Secondary);
-    assert!(!wired(&h), "the right-clicked wire is cut");
+    h.get_by_label("Delete wire").click();
+    h.run();
+    assert!(!wired(&h), "the right-clicked wire is deleted");
     assert!(h.state().wire_routes().0.is_empty());
     h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
     h.run();
     assert!(wired(&h), "undo brings it back");
+
+    // The same menu probes the wire's signal: it becomes an outport.
+    click_with(&mut h, on_wire, egui::PointerButton::Secondary);
+    h.get_by_label("Probe gain1.y").click();
+    h.run();
+    let d = &h.state().doc().unwrap().diagram;
+    assert!(
+        d.outports.iter().any(|o| o.from == "gain1.y"),
+        "{:?}",
+        d.outports
+    );
+    assert!(h.query_by_label("Delete wire").is_none(), "the menu closed");
 }
