@@ -2,8 +2,9 @@
 //!
 //! egui-snarl places the nodes and pins and drags new wires. Each pin it draws reports
 //! where it went; its own wires are drawn transparent. This module routes every wire,
-//! paints it behind the nodes, marks the one under the pointer and tells which one a
-//! right-click cuts. Routes are kept while no block, pin or wire moves.
+//! paints it behind the nodes, and finds the one under the pointer (wider, and the one a
+//! right-click opens the menu of). A route is kept while its pins stay and no block that
+//! moved touches it.
 
 use crate::routing::{self, Pin};
 use egui::emath::TSTransform;
