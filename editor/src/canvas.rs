@@ -260,11 +260,7 @@ impl Graph {
             .fixed_pos(menu.at)
             .show(ctx, |ui| {
                 egui::Frame::menu(ui.style()).show(ui, |ui| {
-                    let probe = ui.add_enabled(probes, egui::Button::new(format!("Probe {from}")));
-                    if probe
-                        .on_hover_text("record it as an outport: every run plots it")
-                        .clicked()
-                    {
+                    if probe_button(ui, &from, probes) {
                         action = Some(Action::Probe(from.clone()));
                     }
                     if ui.button("Delete wire").clicked() {
@@ -636,6 +632,13 @@ struct Viewer<'a> {
     wire_hovered: bool,
 }
 
+/// The menu item that records the signal `from` as an outport; true when clicked.
+fn probe_button(ui: &mut Ui, from: &str, enabled: bool) -> bool {
+    ui.add_enabled(enabled, egui::Button::new(format!("Probe {from}")))
+        .on_hover_text("record it as an outport: every run plots it")
+        .clicked()
+}
+
 /// A pin's name, with its quantity and unit on hover; right-click for its menu.
 fn pin_label(ui: &mut Ui, p: &PortView) -> egui::Response {
     ui.add(egui::Label::new(&p.name).sense(Sense::click()))
@@ -649,11 +652,7 @@ impl Viewer<'_> {
     /// The menu of a pin's label: record the signal `from` as an outport.
     fn probe_menu(&mut self, label: &egui::Response, from: &str) {
         label.context_menu(|ui| {
-            if ui
-                .button(format!("Probe {from}"))
-                .on_hover_text("record it as an outport: every run plots it")
-                .clicked()
-            {
+            if probe_button(ui, from, true) {
                 self.actions.push(Action::Probe(from.to_string()));
                 ui.close();
             }

@@ -136,7 +136,8 @@ impl Wires {
             .into_iter()
             .map(|w| ((w.from, w.to), w))
             .collect();
-        let all: Vec<Rect> = blocks.values().copied().collect();
+        // Every block, gathered only if some wire needs a new route.
+        let mut all: Option<Vec<Rect>> = None;
         let pin = |at: Pos2, node: NodeId| Pin {
             at,
             block: blocks
@@ -160,7 +161,10 @@ impl Wires {
             });
             let path = match still {
                 Some(w) => w.path,
-                None => routing::route(pin(a, from.node), pin(b, to.node), &all),
+                None => {
+                    let all = all.get_or_insert_with(|| blocks.values().copied().collect());
+                    routing::route(pin(a, from.node), pin(b, to.node), all)
+                }
             };
             self.wires.push(Wire {
                 from,
