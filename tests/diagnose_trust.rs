@@ -252,7 +252,7 @@ fn synthetic_suite(
 /// Reference signals for Hopsan's Position Servo, at 1 kHz: steps and sines around mid-stroke.
 fn servo_inputs() -> Vec<servoscope_analysis::io::Table> {
     use std::f64::consts::PI;
-    type Shape = (&'static str, f64, fn(f64) -> f64);
+    type Shape = (&'static str, f64, Signal);
     let shapes: [Shape; 4] = [
         ("step_large", 2.0, |t| if t < 0.5 { 0.3 } else { 0.6 }),
         ("step_small", 2.0, |t| if t < 0.5 { 0.5 } else { 0.52 }),
@@ -265,14 +265,26 @@ fn servo_inputs() -> Vec<servoscope_analysis::io::Table> {
     ];
     shapes
         .iter()
-        .map(|(name, len, f)| {
-            let n = (len * 1000.0_f64).round() as usize;
-            let time: Vec<f64> = (0..=n).map(|k| k as f64 * 1e-3).collect();
-            let mut cols = indexmap::IndexMap::new();
-            cols.insert("x_ref".to_string(), time.iter().map(|&t| f(t)).collect());
-            servoscope_analysis::io::Table::from_si(&format!("{name}.csv"), time, cols)
-        })
+        .map(|&(name, len, f)| sampled(name, len, &[("x_ref", f)]))
         .collect()
+}
+
+/// An input signal of time.
+type Signal = fn(f64) -> f64;
+
+/// Experiment `name`'s input table: `columns` sampled every 1 ms for `duration` seconds.
+fn sampled(
+    name: &str,
+    duration: f64,
+    columns: &[(&str, Signal)],
+) -> servoscope_analysis::io::Table {
+    let n = (duration * 1000.0).round() as usize;
+    let time: Vec<f64> = (0..=n).map(|k| k as f64 * 1e-3).collect();
+    let cols = columns
+        .iter()
+        .map(|(c, f)| (c.to_string(), time.iter().map(|&t| f(t)).collect()))
+        .collect();
+    servoscope_analysis::io::Table::from_si(&format!("{name}.csv"), time, cols)
 }
 
 fn servo() -> Model {
@@ -368,7 +380,7 @@ fn eha() -> Model {
 /// held against a load step.
 fn eha_inputs() -> Vec<servoscope_analysis::io::Table> {
     use std::f64::consts::PI;
-    type Shape = (&'static str, fn(f64) -> f64, fn(f64) -> f64);
+    type Shape = (&'static str, Signal, Signal);
     let shapes: [Shape; 4] = [
         ("step_large", |t| if t < 0.1 { 0.0 } else { 0.01 }, |_| 0.0),
         ("step_small", |t| if t < 0.1 { 0.0 } else { 1e-3 }, |_| 0.0),
@@ -381,19 +393,7 @@ fn eha_inputs() -> Vec<servoscope_analysis::io::Table> {
     ];
     shapes
         .iter()
-        .map(|(name, x_cmd, f_load)| {
-            let time: Vec<f64> = (0..=1000).map(|k| k as f64 * 1e-3).collect();
-            let mut cols = indexmap::IndexMap::new();
-            cols.insert(
-                "x_cmd".to_string(),
-                time.iter().map(|&t| x_cmd(t)).collect(),
-            );
-            cols.insert(
-                "f_load".to_string(),
-                time.iter().map(|&t| f_load(t)).collect(),
-            );
-            servoscope_analysis::io::Table::from_si(&format!("{name}.csv"), time, cols)
-        })
+        .map(|&(name, x_cmd, f_load)| sampled(name, 1.0, &[("x_cmd", x_cmd), ("f_load", f_load)]))
         .collect()
 }
 
