@@ -34,6 +34,10 @@ pub enum Command {
     Run(RunArgs),
     /// Compare a model with measurements: errors per experiment and channel.
     Compare(CompareArgs),
+    /// Audit measurements against the model before any tuning: time base, sensor
+    /// quantisation, and the flow balance of shaft speed against rod velocity (add the
+    /// speed column to a suite with --map omega=COLUMN:rpm).
+    Audit(AuditArgs),
     /// Calibrate the uncertain parameters (those with bounds) on measurements, from one
     /// start or many; `fit MODEL --starts K --plan PLAN`, `fit run` and `fit merge` split
     /// the starts over a cluster.
@@ -234,6 +238,18 @@ pub struct CompareArgs {
     /// Write an HTML report with plots into this folder.
     #[arg(long)]
     pub report: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub struct AuditArgs {
+    pub model: PathBuf,
+    #[command(flatten)]
+    pub data: DataArgs,
+    #[command(flatten)]
+    pub sim: SimArgs,
+    /// Write the findings as JSON.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]

@@ -208,6 +208,12 @@ pub struct SuiteEntry {
 
 /// Loads every experiment of a suite file.
 pub fn load_suite(path: &Path) -> Result<Vec<Experiment>> {
+    load_suite_with(path, &[])
+}
+
+/// Loads every experiment of a suite file, each with `extra` column bindings on top of
+/// its own (one of `extra` replaces the suite's binding of the same name).
+pub fn load_suite_with(path: &Path, extra: &[ColumnMap]) -> Result<Vec<Experiment>> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| Error::Load(format!("{}: cannot read: {e}", path.display())))?;
     let suite: Suite = ron::Options::default()
@@ -227,11 +233,13 @@ pub fn load_suite(path: &Path) -> Result<Vec<Experiment>> {
         .experiments
         .iter()
         .map(|e| {
-            let maps = e
+            let mut maps = e
                 .maps
                 .iter()
                 .map(|m| m.parse::<ColumnMap>())
                 .collect::<Result<Vec<_>>>()?;
+            maps.retain(|m| !extra.iter().any(|x| x.name == m.name));
+            maps.extend_from_slice(extra);
             let mut exp = Experiment::from_file(&dir.join(&e.file), &maps)?;
             if !e.name.is_empty() {
                 exp.name = e.name.clone();

@@ -1,7 +1,7 @@
 //! What a planned job reads: the model, the measurements and the solver settings, written
 //! into its plan so that every shard of the job, on any node, reads the same files.
 
-use crate::experiment::{load_suite, select_runs, Experiment};
+use crate::experiment::{load_suite_with, select_runs, Experiment};
 use crate::io::ColumnMap;
 use indexmap::IndexMap;
 use serde::{Deserialize, Serialize};
@@ -89,7 +89,7 @@ pub fn settings(
 }
 
 /// The experiments of a suite and of CSV files, those whose names match `select` when
-/// given.
+/// given. `maps` binds columns of every file, the suite's included.
 pub fn gather(
     suite: Option<&std::path::Path>,
     files: &[PathBuf],
@@ -98,7 +98,7 @@ pub fn gather(
 ) -> Result<Vec<Experiment>> {
     let mut out = Vec::new();
     if let Some(s) = suite {
-        out.extend(load_suite(s)?);
+        out.extend(load_suite_with(s, maps)?);
     }
     for f in files {
         out.push(Experiment::from_file(f, maps)?);

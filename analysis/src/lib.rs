@@ -7,6 +7,7 @@
 
 pub mod apply;
 pub mod arx;
+pub mod audit;
 pub mod calibrate;
 pub mod diagnose;
 pub mod experiment;

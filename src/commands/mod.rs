@@ -1,6 +1,7 @@
 //! One module per command; each is a thin layer over library calls.
 
 mod arx;
+mod audit;
 mod blocks;
 mod bode;
 mod check;
@@ -24,6 +25,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         Command::Check { model } => check::check(&model),
         Command::Run(a) => run::run(&a),
         Command::Compare(a) => compare::compare(&a),
+        Command::Audit(a) => audit::audit(&a),
         Command::Fit(a) => fit::fit(&a),
         Command::Effects => diagnose::list_effects(),
         Command::Blocks { kind } => blocks::blocks(kind.as_deref()),
