@@ -30,10 +30,12 @@ use std::ops::Range;
 mod judge;
 mod noise_floor;
 mod plan;
+mod unexplained;
 
 pub use judge::{Tests, Verdict};
 pub use noise_floor::NoiseFloor;
 pub use plan::{gather, DiagnosisPlan, Fitted, Job, Part, Prepared, Screened};
+pub use unexplained::Unexplained;
 
 /// Error figures of one model version.
 #[derive(Clone, Debug, Serialize)]
@@ -110,6 +112,9 @@ pub struct Diagnosis {
     /// The verdict in words.
     pub summary: String,
     pub confidence: Option<Confidence>,
+    /// The channels the final model (the verdict, else the calibration) still misses
+    /// clearly, worst first: what no effect of the catalog repairs.
+    pub unexplained: Vec<Unexplained>,
     pub n_residuals: usize,
     /// The calibrated model (what "none" leaves the user with).
     #[serde(skip)]
@@ -377,6 +382,7 @@ impl<'a> Diagnoser<'a> {
             verdict: "none".into(),
             summary: String::new(),
             confidence: None,
+            unexplained: Vec::new(),
             n_residuals: n,
             calibrated_diagram: cal_diagram.clone(),
         };
@@ -413,6 +419,14 @@ impl<'a> Diagnoser<'a> {
         out.summary = verdict.summary;
         out.confidence = verdict.confidence;
         out.candidates = candidates;
+        let last = match out.best() {
+            Some(c) => c.comparison.as_ref(),
+            None => out.calibrated.comparison.as_ref(),
+        };
+        if let Some(cmp) = last {
+            let inports = self.obj.model.diagram.inport_names();
+            out.unexplained = unexplained::unexplained(cmp, self.obj.exps, &inports);
+        }
         Ok(out)
     }
 

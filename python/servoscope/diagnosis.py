@@ -61,6 +61,25 @@ class Diagnosis:
         ).set_index("parameter")
 
     @property
+    def unexplained(self) -> pd.DataFrame:
+        """The channels the final model (the verdict, else the calibration) still misses
+        clearly, worst first: chi2 per sample (1 at the noise), the experiment with the
+        largest NRMSE, and where the misfit is largest, in words. No effect of the
+        catalog repairs these."""
+        rows = [
+            {
+                "channel": u["channel"],
+                "chi2_per_n": u["dispersion"],
+                "worst_experiment": u["worst"][0],
+                "worst_error": u["worst"][1],
+                "places": u["places"],
+            }
+            for u in self._data["unexplained"]
+        ]
+        columns = ["channel", "chi2_per_n", "worst_experiment", "worst_error", "places"]
+        return pd.DataFrame(rows, columns=columns).set_index("channel")
+
+    @property
     def candidates(self) -> pd.DataFrame:
         """The ranked (effect, block) candidates: NRMSE, chi2/N, penalised likelihood
         gain (BIC) and its cross-validated counterpart, significance, evidence and the

@@ -72,6 +72,8 @@ def test_diagnose_gives_the_cli_verdict(cli, files, suite, tmp_path):
     assert d.calibrated["value"].to_dict() == expected["calibrated"]["params"]
     assert d.candidates["effect"].tolist() == [c["effect"] for c in expected["candidates"]]
     assert d.candidates["bic_gain"].tolist() == [c["bic_gain"] for c in expected["candidates"]]
+    assert d.unexplained.index.tolist() == [u["channel"] for u in expected["unexplained"]]
+    assert (d.unexplained["chi2_per_n"] > 4).all()
     labels = [label for label, _ in d.ladder]
     assert labels == ["baseline", "calibrated", "+stribeck_friction on piston"]
     improved = d.apply()

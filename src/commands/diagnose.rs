@@ -213,6 +213,7 @@ pub fn diagnosis_json(d: &Diagnosis) -> serde_json::Value {
             "bic_gain": c.bic_gain, "cv_gain": c.cv_gain, "significant": c.significant, "evidence": c.evidence,
         })).collect::<Vec<_>>(),
         "verdict": d.verdict,
+        "unexplained": d.unexplained,
         "n_residuals": d.n_residuals,
     })
 }
@@ -262,9 +263,23 @@ pub fn print_diagnosis(d: &Diagnosis) {
                 c.effect, c.block, c.effect
             );
         }
-        None => {
-            println!("verdict: none (no candidate is significant: calibration explains the data)")
-        }
+        None => println!("verdict: none ({})", d.summary),
+    }
+    print_unexplained(d);
+}
+
+/// The channels the final model still misses clearly, and where.
+fn print_unexplained(d: &Diagnosis) {
+    if d.unexplained.is_empty() {
+        return;
+    }
+    let by = match d.best() {
+        Some(c) => format!("with {} on {}", c.effect, c.block),
+        None => "calibrated".to_string(),
+    };
+    println!("still unexplained ({by}; no effect of the catalog repairs it):");
+    for u in &d.unexplained {
+        println!("  - {}", u.words());
     }
 }
 

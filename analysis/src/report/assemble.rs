@@ -188,12 +188,18 @@ fn ranking(d: &Diagnosis) -> TextTable {
 }
 
 fn verdict(d: &Diagnosis) -> String {
-    match d.best() {
+    let mut text = match d.best() {
         Some(c) => format!("Verdict: {} on {}. {}", c.effect, c.block, c.evidence),
-        None => {
-            "Verdict: none. No candidate is significant: calibration explains the data.".to_string()
-        }
+        None => format!("Verdict: none: {}.", d.summary),
+    };
+    if !d.unexplained.is_empty() {
+        let misses: Vec<String> = d.unexplained.iter().map(|u| u.words()).collect();
+        text += &format!(
+            " Still unexplained (no effect of the catalog repairs it): {}.",
+            misses.join("; ")
+        );
     }
+    text
 }
 
 fn strings(words: &[&str]) -> Vec<String> {
