@@ -17,17 +17,18 @@ fn model() -> Model {
     Model::load(&root().join("models/eha_pump.ron")).expect("models/eha_pump.ron loads")
 }
 
-/// Out by 25 mm at the firmware's 12.5 mm/s, a hold, and back.
+/// Out by 25 mm at the firmware's 12.5 mm/s from 1 s, the firmware's 4 s hold, and
+/// back: the model's load schedule with t_r = 1 s and T_A = 2 s.
 fn cycle() -> Table {
     let v = 12.5e-3;
-    let time: Vec<f64> = (0..=8000).map(|k| k as f64 * 1e-3).collect();
+    let time: Vec<f64> = (0..=10000).map(|k| k as f64 * 1e-3).collect();
     let x_ref = time
         .iter()
         .map(|&t| match t {
             t if t < 1.0 => 0.0,
             t if t < 3.0 => v * (t - 1.0),
-            t if t < 5.0 => 2.0 * v,
-            t if t < 7.0 => v * (7.0 - t),
+            t if t < 7.0 => 2.0 * v,
+            t if t < 9.0 => v * (9.0 - t),
             _ => 0.0,
         })
         .collect();
@@ -38,7 +39,11 @@ fn cycle() -> Table {
 /// by `speed_scale` as a miscalibrated sensor would.
 fn record(truth: &[(&str, f64)], speed_scale: f64) -> Vec<Experiment> {
     let m = model();
-    let set: Scope = truth.iter().map(|(k, v)| (k.to_string(), *v)).collect();
+    let mut set: Scope = [("t_r", 1.0), ("T_A", 2.0)]
+        .iter()
+        .map(|(k, v)| (k.to_string(), *v))
+        .collect();
+    set.extend(truth.iter().map(|(k, v)| (k.to_string(), *v)));
     let noise = [("x", 0.0), ("omega", 1.0), ("pa", 1e4), ("pb", 1e4)];
     let sim = m.diagram.simulation.clone();
     let registry = servoscope_blocks::registry();
@@ -46,7 +51,25 @@ fn record(truth: &[(&str, f64)], speed_scale: f64) -> Vec<Experiment> {
     for w in e.table.columns.get_mut("omega").unwrap() {
         *w *= speed_scale;
     }
+    e.overrides = set;
+    e.overrides
+        .retain(|k, _| ["t_r", "T_A", "F_load"].contains(&k.as_str()));
     vec![e]
+}
+
+/// Records at 0, 4000 and 8000 N, each named by its load.
+fn loaded(truth: &[(&str, f64)]) -> Vec<Experiment> {
+    [0.0, 4000.0, 8000.0]
+        .iter()
+        .flat_map(|&f| {
+            let mut t = truth.to_vec();
+            t.push(("F_load", f));
+            record(&t, 1.0).into_iter().map(move |mut e| {
+                e.name = format!("{f} N");
+                e
+            })
+        })
+        .collect()
 }
 
 fn audited(exps: &[Experiment]) -> Audit {
@@ -116,6 +139,34 @@ fn a_thicker_rod_shows_in_the_retraction_balance_alone() {
         .find(|f| f.check == Check::FlowBalance && f.text.starts_with("extension"))
         .unwrap();
     assert!(ext.consistent, "{}", ext.text);
+}
+
+#[test]
+fn pump_leakage_beyond_the_models_shows_as_a_trend_with_pressure() {
+    // The model's pump leaks 1.28e-13 m^3/(s Pa); this one 1.0e-12.
+    let leaky = audited(&loaded(&[("K_L", 1.0e-12)]));
+    let trend: Vec<_> = leaky
+        .findings
+        .iter()
+        .filter(|f| f.text.contains("per 10 bar"))
+        .collect();
+    assert_eq!(trend.len(), 1, "{:#?}", leaky.findings);
+    let more: f64 = trend[0]
+        .text
+        .split("about ")
+        .nth(1)
+        .and_then(|s| s.split(' ').next())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("no leakage in: {}", trend[0].text));
+    let truth = 1.0e-12 - 1.28e-13;
+    assert!((more / truth - 1.0).abs() < 0.3, "{}", trend[0].text);
+    // The model's own pump: no trend.
+    let own = audited(&loaded(&[]));
+    assert!(
+        own.findings.iter().all(|f| !f.text.contains("per 10 bar")),
+        "{:#?}",
+        own.findings
+    );
 }
 
 #[test]

@@ -10,6 +10,9 @@
 //!   the displacement);
 //! - a `k` in one direction only: the area the pump fills in that direction (for the
 //!   rod side, the rod diameter it implies is given).
+//!
+//! Over experiments at different loads, a `k` that grows with the chamber pressure is
+//! leakage the model lacks: `dk/dp` times the filled flow `A v` over `k`.
 
 use super::{Check, Finding};
 use crate::experiment::Experiment;
@@ -29,18 +32,34 @@ const MOVING: f64 = 0.25;
 const STEADY: f64 = 0.1;
 /// Fewer steady samples than this in a direction say nothing.
 const MIN_SAMPLES: usize = 50;
+/// A trend with pressure needs experiments this far apart in pressure (Pa) ...
+const TREND_SPAN: f64 = 5e5;
+/// ... and a slope of this many standard errors.
+const TREND_T: f64 = 3.0;
+/// ... and a change of at least this much over the span.
+const TREND_MIN: f64 = 0.01;
+/// A point is off a trend line beyond this many median absolute residuals.
+const OUTLIER: f64 = 5.0;
 
-/// Median `|omega| / |v|` of one direction's steady motion, and the sign of the
-/// measured `omega / v` there.
+/// Median `|omega| / |v|` of one direction's steady motion, the sign of the measured
+/// `omega / v` there, its mean `|v|` and the highest mean of the given pressures.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Ratio {
     pub value: f64,
     pub samples: usize,
     pub sign: f64,
+    pub speed: f64,
+    pub pressure: Option<f64>,
 }
 
 /// The steady-motion ratios of one record: (extension, retraction), `x` rising first.
-pub fn ratios(time: &[f64], x: &[f64], omega: &[f64]) -> (Option<Ratio>, Option<Ratio>) {
+/// `pressures` are the record's pressure channels.
+pub fn ratios(
+    time: &[f64],
+    x: &[f64],
+    omega: &[f64],
+    pressures: &[&[f64]],
+) -> (Option<Ratio>, Option<Ratio>) {
     let n = time.len().min(x.len()).min(omega.len());
     let period = if n > 1 {
         (time[n - 1] - time[0]) / (n - 1) as f64
@@ -61,28 +80,33 @@ pub fn ratios(time: &[f64], x: &[f64], omega: &[f64]) -> (Option<Ratio>, Option<
     for &(i, vi, left, right) in &v {
         let steady = vi.abs() >= MOVING * top && (left - right).abs() <= STEADY * vi.abs();
         if steady && top > 0.0 && omega[i] != 0.0 {
-            let r = omega[i] / vi;
-            if vi > 0.0 { &mut ext } else { &mut ret }.push(r);
+            if vi > 0.0 { &mut ext } else { &mut ret }.push((i, vi));
         }
     }
-    (median(ext), median(ret))
+    let of = |steady: Vec<(usize, f64)>| median(&steady, omega, pressures);
+    (of(ext), of(ret))
 }
 
-fn median(signed: Vec<f64>) -> Option<Ratio> {
-    if signed.len() < MIN_SAMPLES {
+/// The ratio of the steady samples `(index, velocity)`.
+fn median(steady: &[(usize, f64)], omega: &[f64], pressures: &[&[f64]]) -> Option<Ratio> {
+    if steady.len() < MIN_SAMPLES {
         return None;
     }
-    let positive = signed.iter().filter(|r| **r > 0.0).count();
-    let mut m: Vec<f64> = signed.iter().map(|r| r.abs()).collect();
+    let n = steady.len() as f64;
+    let positive = steady.iter().filter(|(i, v)| omega[*i] / v > 0.0).count();
+    let mut m: Vec<f64> = steady.iter().map(|(i, v)| (omega[*i] / v).abs()).collect();
     m.sort_by(f64::total_cmp);
+    let mean_of = |p: &[f64]| steady.iter().map(|(i, _)| p[*i]).sum::<f64>() / n;
     Some(Ratio {
         value: m[m.len() / 2],
         samples: m.len(),
-        sign: if 2 * positive >= signed.len() {
+        sign: if 2 * positive >= steady.len() {
             1.0
         } else {
             -1.0
         },
+        speed: steady.iter().map(|(_, v)| v.abs()).sum::<f64>() / n,
+        pressure: pressures.iter().map(|p| mean_of(p)).reduce(f64::max),
     })
 }
 
@@ -102,19 +126,28 @@ impl Direction {
     }
 }
 
+/// Data over model ratio of one direction in one experiment.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Quotient {
+    pub experiment: String,
+    pub k: f64,
+    /// The measured mean rod speed (m/s) and highest mean chamber pressure (Pa) there.
+    pub speed: f64,
+    pub pressure: Option<f64>,
+}
+
 /// Data over model ratio of one direction, over the experiments: median and range.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Balance {
     pub direction: Direction,
-    /// Per experiment: (name, data ratio / model ratio).
-    pub quotients: Vec<(String, f64)>,
+    pub quotients: Vec<Quotient>,
     /// Experiments whose measured `omega / v` has the opposite sign of the model's.
     pub sign_flipped: usize,
 }
 
 impl Balance {
     pub fn k(&self) -> f64 {
-        let mut q: Vec<f64> = self.quotients.iter().map(|q| q.1).collect();
+        let mut q: Vec<f64> = self.quotients.iter().map(|q| q.k).collect();
         q.sort_by(f64::total_cmp);
         q[q.len() / 2]
     }
@@ -123,7 +156,7 @@ impl Balance {
         self.quotients
             .iter()
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), q| {
-                (lo.min(q.1), hi.max(q.1))
+                (lo.min(q.k), hi.max(q.k))
             })
     }
 
@@ -156,6 +189,114 @@ impl Balance {
             );
         }
         text
+    }
+}
+
+/// How a direction's quotient grows with the pressure the pump works against, over the
+/// experiments, when they span at least [`TREND_SPAN`] of it and the growth is clear
+/// ([`TREND_T`] standard errors) and material ([`TREND_MIN`] over the span). Experiments far off the line (an outlier test on the
+/// median absolute residual) are set aside and named. With the area the pump fills
+/// (m²), the leakage the growth amounts to.
+fn trend(b: &Balance, area: Option<f64>) -> Option<String> {
+    let all: Vec<Point> = b
+        .quotients
+        .iter()
+        .filter_map(|q| {
+            Some(Point {
+                name: &q.experiment,
+                p: q.pressure?,
+                k: q.k,
+                v: q.speed,
+            })
+        })
+        .collect();
+    let first = Line::through(&all)?;
+    let mut residuals: Vec<f64> = all.iter().map(|pt| first.residual(pt).abs()).collect();
+    residuals.sort_by(f64::total_cmp);
+    let mad = residuals[residuals.len() / 2];
+    let (kept, aside): (Vec<Point>, Vec<Point>) = all
+        .iter()
+        .cloned()
+        .partition(|pt| mad == 0.0 || first.residual(pt).abs() <= OUTLIER * mad);
+    let line = Line::through(&kept)?;
+    let (lo, hi) = line.span;
+    if line.slope.abs() <= TREND_T * line.se || (line.slope * (hi - lo)).abs() < TREND_MIN {
+        return None;
+    }
+    let mut text = format!(
+        "{}: the quotient changes by {:+.2} % per 10 bar of the highest chamber pressure \
+         ({:.1} to {:.1} bar over {} experiments",
+        b.direction.words(),
+        100.0 * line.slope * 1e6,
+        lo / 1e5,
+        hi / 1e5,
+        kept.len()
+    );
+    if !aside.is_empty() {
+        let names: Vec<&str> = aside.iter().map(|pt| pt.name).collect();
+        text += &format!("; {} set aside, off the line", names.join(", "));
+    }
+    text += ")";
+    if let Some(a) = area.filter(|_| line.slope > 0.0) {
+        text += &format!(
+            ": about {:.2e} m^3/(s Pa) more leakage than the model's, if it is leakage",
+            line.slope * a * line.v / line.k
+        );
+    }
+    Some(text)
+}
+
+/// One experiment's quotient `k` at its pressure `p` (Pa) and rod speed `v` (m/s).
+#[derive(Clone)]
+struct Point<'a> {
+    name: &'a str,
+    p: f64,
+    k: f64,
+    v: f64,
+}
+
+/// The least-squares line `k(p)` through points, with the standard error of its slope,
+/// the points' mean `k` and `v`, and their pressure span.
+struct Line {
+    span: (f64, f64),
+    p: f64,
+    k: f64,
+    v: f64,
+    slope: f64,
+    se: f64,
+}
+
+impl Line {
+    /// None for fewer than three points or a pressure span below [`TREND_SPAN`].
+    fn through(pts: &[Point]) -> Option<Line> {
+        let (lo, hi) = pts
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), pt| {
+                (lo.min(pt.p), hi.max(pt.p))
+            });
+        if pts.len() < 3 || hi - lo < TREND_SPAN {
+            return None;
+        }
+        let n = pts.len() as f64;
+        let mean = |f: fn(&Point) -> f64| pts.iter().map(f).sum::<f64>() / n;
+        let (p, k, v) = (mean(|pt| pt.p), mean(|pt| pt.k), mean(|pt| pt.v));
+        let sxx: f64 = pts.iter().map(|pt| (pt.p - p).powi(2)).sum();
+        let slope = pts.iter().map(|pt| (pt.p - p) * (pt.k - k)).sum::<f64>() / sxx;
+        let mut line = Line {
+            span: (lo, hi),
+            p,
+            k,
+            v,
+            slope,
+            se: 0.0,
+        };
+        let scatter: f64 = pts.iter().map(|pt| line.residual(pt).powi(2)).sum();
+        line.se = (scatter / (n - 2.0) / sxx).sqrt();
+        Some(line)
+    }
+
+    fn residual(&self, pt: &Point) -> f64 {
+        pt.k - self.k - self.slope * (pt.p - self.p)
     }
 }
 
@@ -290,7 +431,22 @@ fn pair(
         direction: Direction::Retraction,
         ..ext.clone()
     };
+    let pressure_channels: Vec<&String> = traces
+        .first()
+        .map(|t| {
+            t.names
+                .iter()
+                .zip(&t.quantities)
+                .filter(|(_, q)| **q == Quantity::Pressure)
+                .map(|(n, _)| n)
+                .collect()
+        })
+        .unwrap_or_default();
     for (e, tr) in exps.iter().zip(traces) {
+        let pressures: Vec<&[f64]> = pressure_channels
+            .iter()
+            .filter_map(|n| e.table.column(n))
+            .collect();
         let (Some(xm), Some(wm), Some(xs), Some(ws)) = (
             e.table.column(position),
             e.table.column(speed),
@@ -299,11 +455,16 @@ fn pair(
         ) else {
             continue;
         };
-        let data = ratios(&e.table.time, xm, wm);
-        let model = ratios(&tr.time, xs, ws);
+        let data = ratios(&e.table.time, xm, wm, &pressures);
+        let model = ratios(&tr.time, xs, ws, &[]);
         for (b, (dr, mr)) in [(&mut ext, (data.0, model.0)), (&mut ret, (data.1, model.1))] {
             if let (Some(dr), Some(mr)) = (dr, mr) {
-                b.quotients.push((e.name.clone(), dr.value / mr.value));
+                b.quotients.push(Quotient {
+                    experiment: e.name.clone(),
+                    k: dr.value / mr.value,
+                    speed: dr.speed,
+                    pressure: dr.pressure,
+                });
                 b.sign_flipped += usize::from(dr.sign != mr.sign);
             }
         }
@@ -325,12 +486,23 @@ fn pair(
             text: b.words(speed, position),
         })
         .collect();
+    let areas = cylinder_areas(d, scope);
     out.push(Finding {
         check: Check::FlowBalance,
-        subject,
+        subject: subject.clone(),
         consistent: ext.consistent() && ret.consistent(),
-        text: verdict(&ext, &ret, cylinder_areas(d, scope), speed),
+        text: verdict(&ext, &ret, areas, speed),
     });
+    for (b, area) in [(&ext, areas.map(|a| a.0)), (&ret, areas.map(|a| a.1))] {
+        if let Some(text) = trend(b, area) {
+            out.push(Finding {
+                check: Check::FlowBalance,
+                subject: subject.clone(),
+                consistent: false,
+                text,
+            });
+        }
+    }
     out
 }
 
@@ -364,7 +536,7 @@ mod tests {
     #[test]
     fn steady_ratios_are_the_areas_over_the_displacement() {
         let (t, x, w) = record(1.963e-3, 1.649e-3);
-        let (e, r) = ratios(&t, &x, &w);
+        let (e, r) = ratios(&t, &x, &w, &[]);
         let d = 1.6e-6 / (2.0 * PI);
         let (e, r) = (e.unwrap(), r.unwrap());
         assert!((e.value - 1.963e-3 / d).abs() < 1e-9 * e.value, "{e:?}");
@@ -376,7 +548,12 @@ mod tests {
     fn balance(direction: Direction, k: f64) -> Balance {
         Balance {
             direction,
-            quotients: vec![("run".into(), k)],
+            quotients: vec![Quotient {
+                experiment: "run".into(),
+                k,
+                speed: 12.5e-3,
+                pressure: None,
+            }],
             sign_flipped: 0,
         }
     }
