@@ -194,10 +194,11 @@ impl Balance {
 
 /// How a direction's quotient grows with the pressure the pump works against, over the
 /// experiments, when they span at least [`TREND_SPAN`] of it and the growth is clear
-/// ([`TREND_T`] standard errors) and material ([`TREND_MIN`] over the span). Experiments far off the line (an outlier test on the
-/// median absolute residual) are set aside and named. With the area the pump fills
-/// (m²), the leakage the growth amounts to.
-fn trend(b: &Balance, area: Option<f64>) -> Option<String> {
+/// ([`TREND_T`] standard errors) and material ([`TREND_MIN`] over the span).
+/// Experiments far off the line (an outlier test on the median absolute residual) are
+/// set aside and named. With the area the pump fills (m²), the leakage the growth
+/// amounts to.
+fn trend(b: &Balance, area: Option<f64>, speed: &str, position: &str) -> Option<String> {
     let all: Vec<Point> = b
         .quotients
         .iter()
@@ -224,8 +225,8 @@ fn trend(b: &Balance, area: Option<f64>) -> Option<String> {
         return None;
     }
     let mut text = format!(
-        "{}: the quotient changes by {:+.2} % per 10 bar of the highest chamber pressure \
-         ({:.1} to {:.1} bar over {} experiments",
+        "{}: {speed} per unit of {position} velocity changes by {:+.2} % per 10 bar of the \
+         highest chamber pressure ({:.1} to {:.1} bar over {} experiments",
         b.direction.words(),
         100.0 * line.slope * 1e6,
         lo / 1e5,
@@ -494,7 +495,7 @@ fn pair(
         text: verdict(&ext, &ret, areas, speed),
     });
     for (b, area) in [(&ext, areas.map(|a| a.0)), (&ret, areas.map(|a| a.1))] {
-        if let Some(text) = trend(b, area) {
+        if let Some(text) = trend(b, area, speed, position) {
             out.push(Finding {
                 check: Check::FlowBalance,
                 subject: subject.clone(),
