@@ -4,76 +4,34 @@
 
 mod common;
 
-use common::{root, servoscope, shared};
+use common::{pump, root, servoscope, shared};
 use servoscope_analysis::audit::{audit, Audit, Check};
 use servoscope_analysis::experiment::{load_suite_with, Experiment};
-use servoscope_analysis::io::{ColumnMap, Table};
-use servoscope_analysis::synth::synthesize;
+use servoscope_analysis::io::ColumnMap;
 use servoscope_engine::expr::Scope;
-use servoscope_engine::Model;
 use std::f64::consts::PI;
-
-fn model() -> Model {
-    Model::load(&root().join("models/eha_pump.ron")).expect("models/eha_pump.ron loads")
-}
-
-/// Out by 25 mm at the firmware's 12.5 mm/s from 1 s, the firmware's 4 s hold, and
-/// back: the model's load schedule with t_r = 1 s and T_A = 2 s.
-fn cycle() -> Table {
-    let v = 12.5e-3;
-    let time: Vec<f64> = (0..=10000).map(|k| k as f64 * 1e-3).collect();
-    let x_ref = time
-        .iter()
-        .map(|&t| match t {
-            t if t < 1.0 => 0.0,
-            t if t < 3.0 => v * (t - 1.0),
-            t if t < 7.0 => 2.0 * v,
-            t if t < 9.0 => v * (9.0 - t),
-            _ => 0.0,
-        })
-        .collect();
-    Table::from_si("cycle.csv", time, [("x_ref".to_string(), x_ref)].into())
-}
 
 /// The model's own record of the cycle, with `truth` set on it, and the speed scaled
 /// by `speed_scale` as a miscalibrated sensor would.
 fn record(truth: &[(&str, f64)], speed_scale: f64) -> Vec<Experiment> {
-    let m = model();
-    let mut set: Scope = [("t_r", 1.0), ("T_A", 2.0)]
-        .iter()
-        .map(|(k, v)| (k.to_string(), *v))
-        .collect();
-    set.extend(truth.iter().map(|(k, v)| (k.to_string(), *v)));
-    let noise = [("x", 0.0), ("omega", 1.0), ("pa", 1e4), ("pb", 1e4)];
-    let sim = m.diagram.simulation.clone();
-    let registry = servoscope_blocks::registry();
-    let mut e = synthesize(&m, &registry, &set, &cycle(), &noise, 7, &sim).unwrap();
+    let mut e = pump::record(&pump::model(), &pump::cycle(), truth);
     for w in e.table.columns.get_mut("omega").unwrap() {
         *w *= speed_scale;
     }
-    e.overrides = set;
-    e.overrides
-        .retain(|k, _| ["t_r", "T_A", "F_load"].contains(&k.as_str()));
     vec![e]
 }
 
-/// Records at 0, 4000 and 8000 N, each named by its load.
 fn loaded(truth: &[(&str, f64)]) -> Vec<Experiment> {
-    [0.0, 4000.0, 8000.0]
-        .iter()
-        .flat_map(|&f| {
-            let mut t = truth.to_vec();
-            t.push(("F_load", f));
-            record(&t, 1.0).into_iter().map(move |mut e| {
-                e.name = format!("{f} N");
-                e
-            })
-        })
-        .collect()
+    pump::loaded(
+        &pump::model(),
+        &pump::cycle(),
+        truth,
+        &[0.0, 4000.0, 8000.0],
+    )
 }
 
 fn audited(exps: &[Experiment]) -> Audit {
-    let m = model();
+    let m = pump::model();
     let sim = m.diagram.simulation.clone();
     audit(
         &m,

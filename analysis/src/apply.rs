@@ -113,11 +113,20 @@ pub fn target_block(effect: &Effect, d: &Diagram, block: Option<&str>) -> Result
     match (block, targets.as_slice()) {
         (Some(b), _) => Ok(b.to_string()),
         (None, [one]) => Ok(one.clone()),
-        (None, []) => Err(Error::Usage(format!(
-            "effect '{}' attaches to {}; the model has no such block",
-            effect.id,
-            effect.attaches_to.join(", ")
-        ))),
+        // A block of the right kind that declined says why (already on it, say).
+        (None, []) => Err(Error::Usage(
+            d.blocks
+                .iter()
+                .filter(|(_, b)| effect.attaches_to.contains(&b.kind.as_str()))
+                .find_map(|(name, _)| effect.apply(d, name).err())
+                .unwrap_or_else(|| {
+                    format!(
+                        "effect '{}' attaches to {}; the model has no such block",
+                        effect.id,
+                        effect.attaches_to.join(", ")
+                    )
+                }),
+        )),
         (None, many) => Err(Error::Usage(format!(
             "effect '{}' could go on {}; choose one with --block",
             effect.id,
@@ -155,4 +164,30 @@ pub fn candidate_version(d: &Diagnosis, c: &Candidate, data: &str) -> Diagram {
 fn versioned(mut diagram: Diagram, data: &str, before: f64, label: &str, after: f64) -> Diagram {
     diagram.record_version(data, ("baseline", 100.0 * before), (label, 100.0 * after));
     diagram
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use servoscope_blocks::effects::effect;
+
+    fn eha_pump() -> Diagram {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/eha_pump.ron");
+        servoscope_engine::Model::load(std::path::Path::new(path))
+            .unwrap()
+            .diagram
+    }
+
+    #[test]
+    fn a_block_that_declines_says_why() {
+        let d = eha_pump();
+        let leak = effect("pump_leakage").unwrap();
+        assert_eq!(target_block(&leak, &d, None).unwrap(), "pump");
+        let once = leak.apply(&d, "pump").unwrap();
+        let err = target_block(&leak, &once, None).unwrap_err().to_string();
+        assert!(err.contains("already on block 'pump'"), "{err}");
+        let rate = effect("spool_rate_limit").unwrap();
+        let err = target_block(&rate, &d, None).unwrap_err().to_string();
+        assert!(err.contains("the model has no such block"), "{err}");
+    }
 }

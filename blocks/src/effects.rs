@@ -183,6 +183,28 @@ pub const CATALOG: &[Effect] = &[
         rewrite: |d, b, n| bind(d, b, &[("tau", &n[0])]),
     },
     Effect {
+        id: "rod_diameter",
+        attaches_to: &["cylinder"],
+        // A 1 % area difference is a rod about 0.5 mm off at these sizes.
+        params: &[param("k_ab", (0.5, 1.15), 1.0, false, "").at_least(Size::Absolute(0.01))],
+        starts: &[&[1.0], &[0.85], &[1.1]],
+        summary: "rod-side (annulus) area k_ab times the drawing's: a rod of another diameter",
+        symptom: "retraction speed or rod-side pressure off while extension fits; a \
+                  retraction flow balance that fits another rod",
+        rewrite: rod_diameter,
+    },
+    Effect {
+        id: "speed_sensor_scale",
+        attaches_to: &["sensor"],
+        params: &[param("k_s", (0.7, 1.4), 1.0, false, "").at_least(Size::Absolute(0.01))],
+        starts: &[&[1.0], &[0.88], &[1.14]],
+        summary: "a speed sensor reads k_s times the true speed (a wrong counts-to-speed \
+                  constant); its controller regulates the reading",
+        symptom: "measured speed off by one factor in both directions against the flow \
+                  it must deliver",
+        rewrite: speed_sensor_scale,
+    },
+    Effect {
         id: "pump_leakage",
         attaches_to: &["pump"],
         params: &[param("K_L", (1e-14, 1e-10), 1e-14, true, "m^3/(s Pa)")],
@@ -217,6 +239,52 @@ fn control_delay(d: &mut Diagram, b: &str, n: &[String]) -> Result<(), String> {
         .with("quantity", out.as_str())
         .with("delay", n[0].as_str());
     insert_after(d, &format!("{b}.u"), &format!("{b}_delay"), delay, "u", "y")
+}
+
+/// Rod diameter: the annulus area times `k_ab`. A model parameter named as the area is
+/// scaled where it is declared, so every use of it (a chamber volume, say) follows.
+fn rod_diameter(d: &mut Diagram, b: &str, n: &[String]) -> Result<(), String> {
+    let params = &d.blocks[b].params;
+    let ab = match params.get("ab") {
+        Some(ab) if params.get("ap") != Some(ab) => ab.clone(),
+        _ => return Err(format!("'{b}' is a double-rod cylinder (ab = ap)")),
+    };
+    let scaled = |v: &ParamValue| match v {
+        ParamValue::Number(x) => Ok(format!("{x:e} * {}", n[0])),
+        ParamValue::Text(t) => Ok(format!("({t}) * {}", n[0])),
+        _ => Err(format!("'{b}.ab' is not a number or an expression")),
+    };
+    if let ParamValue::Text(name) = &ab {
+        if let Some(at) = d.parameters.get_index_of(name) {
+            let value = ParamValue::Text(scaled(&d.parameters[at].value)?);
+            d.parameters[at].value = value;
+            // Parameters resolve in order: the factor moves ahead of the area.
+            let from = d
+                .parameters
+                .get_index_of(&n[0])
+                .ok_or("the factor is undeclared")?;
+            d.parameters.move_index(from, at);
+            return Ok(());
+        }
+    }
+    let area = scaled(&ab)?;
+    set(d, b, &[("ab", ParamValue::Text(area))])
+}
+
+/// Speed sensor scale: the sensor's gain times `k_s`. Position sensors are declined: in
+/// a position loop their scale is the model's length scale, traded against its areas.
+fn speed_sensor_scale(d: &mut Diagram, b: &str, n: &[String]) -> Result<(), String> {
+    let q = quantity_param(d, b, "quantity", "position");
+    if !["angular_speed", "velocity"].contains(&q.as_str()) {
+        return Err(format!("'{b}' measures {q}, not a speed"));
+    }
+    let gain = match d.blocks[b].params.get("gain") {
+        None => n[0].clone(),
+        Some(ParamValue::Number(g)) => format!("{g:e} * {}", n[0]),
+        Some(ParamValue::Text(g)) => format!("({g}) * {}", n[0]),
+        Some(_) => return Err(format!("'{b}.gain' is not a number or an expression")),
+    };
+    set(d, b, &[("gain", ParamValue::Text(gain))])
 }
 
 /// Every effect of the catalog, as a list.
@@ -363,6 +431,37 @@ mod tests {
             }
         }
         assert_eq!(applied, 13, "13 (effect, block) candidates on ddv_actuator");
+    }
+
+    fn eha_pump() -> Model {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/eha_pump.ron");
+        Model::load(std::path::Path::new(path)).unwrap()
+    }
+
+    #[test]
+    fn rod_and_speed_scale_attach_to_single_rod_cylinders_and_speed_sensors_only() {
+        let (rod, speed) = (
+            effect("rod_diameter").unwrap(),
+            effect("speed_sensor_scale").unwrap(),
+        );
+        let ddv = ddv();
+        assert!(rod.targets(&ddv.diagram).is_empty(), "double-rod cylinder");
+        assert!(speed.targets(&ddv.diagram).is_empty(), "position sensor");
+        let m = eha_pump();
+        assert_eq!(rod.targets(&m.diagram), ["cylinder"]);
+        assert_eq!(speed.targets(&m.diagram), ["speed_sensor"]);
+
+        // The area is scaled where the model declares it, so the rod-side dead volume
+        // that uses it follows.
+        let d = rod.apply(&m.diagram, "cylinder").unwrap();
+        let scope: Scope = [("cylinder_k_ab".to_string(), 0.9)].into();
+        let p = Model::from_diagram(d).parameters(&scope).unwrap();
+        assert!((p["A_B"] - 0.9 * 0.001649336).abs() < 1e-15, "{}", p["A_B"]);
+        let d = speed.apply(&m.diagram, "speed_sensor").unwrap();
+        assert_eq!(
+            d.blocks["speed_sensor"].params["gain"],
+            ParamValue::Text("speed_sensor_k_s".into())
+        );
     }
 
     #[test]

@@ -161,11 +161,15 @@ impl Effect {
         Ok(out)
     }
 
-    /// Blocks of `d` this effect can attach to (top level).
+    /// Blocks of `d` this effect applies to (top level): of a kind it attaches to, and
+    /// accepted by its rewrite (which declines, say, a rod effect on a double-rod
+    /// cylinder).
     pub fn targets(&self, d: &Diagram) -> Vec<String> {
         d.blocks
             .iter()
-            .filter(|(_, b)| self.attaches_to.contains(&b.kind.as_str()))
+            .filter(|(n, b)| {
+                self.attaches_to.contains(&b.kind.as_str()) && self.apply(d, n).is_ok()
+            })
             .map(|(n, _)| n.clone())
             .collect()
     }

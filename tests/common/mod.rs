@@ -1,6 +1,8 @@
 //! Shared helpers of the end-to-end tests.
 #![allow(dead_code)]
 
+pub mod pump;
+
 use servoscope_engine::Model;
 use std::path::{Path, PathBuf};
 

@@ -333,7 +333,7 @@ fn verdict(ext: &Balance, ret: &Balance, areas: Option<(f64, f64)>, speed: &str)
         let s = 0.5 * (ke + kr);
         return format!(
             "one factor, {s:.3}, in both directions: a scale error. {speed} reads {:.1} % {} (or the position \
-             sensor {} as much, or the displacement differs by it)",
+             sensor {} as much, or the displacement differs by it; effect speed_sensor_scale, k_s {s:.3})",
             100.0 * (s - 1.0).abs(),
             if s > 1.0 { "high" } else { "low" },
             if s > 1.0 { "low by" } else { "high by" },
@@ -364,14 +364,16 @@ fn verdict(ext: &Balance, ret: &Balance, areas: Option<(f64, f64)>, speed: &str)
         let d = rod_diameter(ap, ab);
         let as_measured = rod_diameter(ap, kr * ab);
         let mut rod = format!(
-            "if {speed} is right, the retraction balance fits a {:.1} mm rod, not the model's {:.1} mm",
+            "if {speed} is right, the retraction balance fits a {:.1} mm rod, not the model's {:.1} mm \
+             (effect rod_diameter, k_ab {kr:.3})",
             1e3 * as_measured,
             1e3 * d
         );
         if !ext.consistent() && kr / ke < 1.0 {
             rod += &format!(
-                "; with {speed}'s scale taken from extension ({ke:.3}), a {:.1} mm rod",
-                1e3 * rod_diameter(ap, kr / ke * ab)
+                "; with {speed}'s scale taken from extension ({ke:.3}), a {:.1} mm rod (k_ab {:.3})",
+                1e3 * rod_diameter(ap, kr / ke * ab),
+                kr / ke
             );
         }
         words.push(rod);

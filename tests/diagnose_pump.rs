@@ -1,0 +1,112 @@
+//! Diagnosis on the pump-driven EHA (models/eha_pump.ron): records made with an effect
+//! of the catalog the model lacks, at no load and full load. The effect must lead, be significant
+//! and be sized; the model's own records must give "none".
+
+mod common;
+
+use common::pump;
+use servoscope_analysis::experiment::Experiment;
+use servoscope_analysis::{diagnose, DiagnoseOptions, Diagnosis};
+use servoscope_blocks::effects::effect;
+use servoscope_engine::Model;
+use std::f64::consts::PI;
+
+/// The candidates offered: the pump-side effects.
+const OFFERED: [&str; 3] = ["rod_diameter", "speed_sensor_scale", "pump_leakage"];
+
+/// The loads of the records (N).
+const LOADS: [f64; 2] = [0.0, 8000.0];
+
+/// The model calibrated on what these records (x, omega, pa, pb) determine: the motor's
+/// resistance, torque constant and friction torque show only in its current, unrecorded.
+fn model() -> Model {
+    let mut m = pump::model();
+    for name in ["R_a", "K_m", "k_TP"] {
+        m.diagram.parameters[name].bounds = None;
+    }
+    m
+}
+
+fn diagnosed(exps: &[Experiment]) -> Diagnosis {
+    diagnosed_with(model(), exps)
+}
+
+fn diagnosed_with(m: Model, exps: &[Experiment]) -> Diagnosis {
+    let catalog: Vec<_> = OFFERED.iter().map(|id| effect(id).unwrap()).collect();
+    let opts = DiagnoseOptions {
+        refine: 1,
+        cross_validate: 1,
+        ..DiagnoseOptions::default()
+    };
+    let sim = m.diagram.simulation.clone();
+    let reg = servoscope_blocks::registry();
+    diagnose(&m, &reg, &catalog, exps, &sim, &opts, &|_| {}).unwrap()
+}
+
+/// Short records at no load and full load of the model with `id` on `block` at `value`.
+fn with_effect(id: &str, block: &str, value: f64) -> Vec<Experiment> {
+    let e = effect(id).unwrap();
+    let truth = Model::from_diagram(e.apply(&model().diagram, block).unwrap());
+    let name = &e.param_names(block)[0];
+    pump::loaded(&truth, &pump::short_cycle(), &[(name, value)], &LOADS)
+}
+
+/// The verdict is `id`, significant, and its parameter `param` is within `tolerance`
+/// of `truth`; returns the fitted value.
+fn assert_found(d: &Diagnosis, id: &str, param: &str, truth: f64, tolerance: f64) -> f64 {
+    let best = &d.candidates[0];
+    assert_eq!(best.effect, id, "{}", d.summary);
+    assert!(best.significant, "{}: {}", best.effect, best.evidence);
+    assert_eq!(d.verdict, id, "{}", d.summary);
+    let (value, sigma) = best.params[param];
+    assert!(
+        (value - truth).abs() < tolerance,
+        "{param} = {value} +- {sigma}, truth {truth}: {}",
+        d.summary
+    );
+    value
+}
+
+/// The rod diameter (m) of the model's 50 mm bore with `k_ab` times its annulus.
+fn rod(k_ab: f64) -> f64 {
+    let (a_a, a_b) = (0.001963495, 0.001649336);
+    (4.0 * (a_a - k_ab * a_b) / PI).sqrt()
+}
+
+#[test]
+fn a_thicker_rod_is_found_and_sized() {
+    // A 26 mm rod where the model has 20 mm: the annulus is 0.869 of the model's.
+    let a_b = 0.001649336;
+    let k_ab = (PI / 4.0 * (0.05f64.powi(2) - 0.026f64.powi(2))) / a_b;
+    let d = diagnosed(&with_effect("rod_diameter", "cylinder", k_ab));
+    // Sized to a tenth of a millimetre of rod (a 0.4 % area).
+    let found = assert_found(&d, "rod_diameter", "cylinder_k_ab", k_ab, 0.004);
+    assert!((rod(found) - 0.026).abs() < 1e-4, "{} mm", 1e3 * rod(found));
+}
+
+#[test]
+fn a_speed_sensor_reading_high_is_found_where_the_displacement_is_known() {
+    // The firmware's 16.65 against 14.65 rpm per count and ms. Where the displacement is
+    // calibrated too, the records cannot tell the two apart: only their product sets
+    // the flow.
+    let k_s = 16.65 / 14.65;
+    let exps = with_effect("speed_sensor_scale", "speed_sensor", k_s);
+    let mut known = model();
+    known.diagram.parameters["D_p"].bounds = None;
+    let d = diagnosed_with(known, &exps);
+    assert_found(
+        &d,
+        "speed_sensor_scale",
+        "speed_sensor_k_s",
+        k_s,
+        0.005 * k_s,
+    );
+}
+
+#[test]
+fn the_models_own_records_miss_nothing() {
+    let exps = pump::loaded(&model(), &pump::short_cycle(), &[], &LOADS);
+    let d = diagnosed(&exps);
+    assert_eq!(d.verdict, "none", "{}", d.summary);
+    assert!(d.unexplained.is_empty(), "{:?}", d.unexplained);
+}
