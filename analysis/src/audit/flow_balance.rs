@@ -14,6 +14,7 @@
 //! Over experiments at different loads, a `k` that grows with the chamber pressure is
 //! leakage the model lacks: `dk/dp` times the filled flow `A v` over `k`.
 
+use super::time_base::TimeBase;
 use super::{Check, Finding};
 use crate::experiment::Experiment;
 use serde::Serialize;
@@ -61,9 +62,8 @@ pub fn ratios(
     pressures: &[&[f64]],
 ) -> (Option<Ratio>, Option<Ratio>) {
     let n = time.len().min(x.len()).min(omega.len());
-    let period = if n > 1 {
-        (time[n - 1] - time[0]) / (n - 1) as f64
-    } else {
+    // The median step: a gap in the record does not stretch the window.
+    let Some(period) = TimeBase::of(&time[..n]).map(|t| t.period) else {
         return (None, None);
     };
     let w = ((WINDOW / period).round() as usize).max(2);
@@ -396,10 +396,11 @@ pub fn check(d: &Diagram, scope: &Scope, exps: &[Experiment], traces: &[Trace]) 
             .map(|(name, _)| name.as_str())
             .collect()
     };
+    let pressures = of(Quantity::Pressure);
     let mut out = Vec::new();
     for speed in of(Quantity::AngularSpeed) {
         for position in of(Quantity::Position) {
-            out.extend(pair(d, scope, exps, traces, speed, position));
+            out.extend(pair(d, scope, exps, traces, speed, position, &pressures));
         }
     }
     if out.is_empty() {
@@ -416,6 +417,8 @@ pub fn check(d: &Diagram, scope: &Scope, exps: &[Experiment], traces: &[Trace]) 
     out
 }
 
+/// The balance of `speed` against `position`; `pressures`, every measured pressure,
+/// place each quotient on the leakage trend (by the highest of them).
 fn pair(
     d: &Diagram,
     scope: &Scope,
@@ -423,6 +426,7 @@ fn pair(
     traces: &[Trace],
     speed: &str,
     position: &str,
+    pressures: &[&str],
 ) -> Vec<Finding> {
     let subject = format!("{speed} against {position}");
     let mut ext = Balance {
@@ -434,22 +438,8 @@ fn pair(
         direction: Direction::Retraction,
         ..ext.clone()
     };
-    let pressure_channels: Vec<&String> = traces
-        .first()
-        .map(|t| {
-            t.names
-                .iter()
-                .zip(&t.quantities)
-                .filter(|(_, q)| **q == Quantity::Pressure)
-                .map(|(n, _)| n)
-                .collect()
-        })
-        .unwrap_or_default();
     for (e, tr) in exps.iter().zip(traces) {
-        let pressures: Vec<&[f64]> = pressure_channels
-            .iter()
-            .filter_map(|n| e.table.column(n))
-            .collect();
+        let measured: Vec<&[f64]> = pressures.iter().filter_map(|n| e.table.column(n)).collect();
         let (Some(xm), Some(wm), Some(xs), Some(ws)) = (
             e.table.column(position),
             e.table.column(speed),
@@ -458,7 +448,7 @@ fn pair(
         ) else {
             continue;
         };
-        let data = ratios(&e.table.time, xm, wm, &pressures);
+        let data = ratios(&e.table.time, xm, wm, &measured);
         let model = ratios(&tr.time, xs, ws, &[]);
         for (b, (dr, mr)) in [(&mut ext, (data.0, model.0)), (&mut ret, (data.1, model.1))] {
             if let (Some(dr), Some(mr)) = (dr, mr) {
