@@ -21,6 +21,7 @@ fn record(truth: &[(&str, f64)], speed_scale: f64) -> Vec<Experiment> {
     vec![e]
 }
 
+/// The model's own records at 0, 4000 and 8000 N, with `truth` set on them.
 fn loaded(truth: &[(&str, f64)]) -> Vec<Experiment> {
     pump::loaded(
         &pump::model(),

@@ -1,6 +1,6 @@
 //! Diagnosis on the pump-driven EHA (models/eha_pump.ron): records made with an effect
-//! of the catalog the model lacks, at no load and full load. The effect must lead, be significant
-//! and be sized; the model's own records must give "none".
+//! of the catalog the model lacks, at no load and full load. The effect must lead, be
+//! significant and be sized; the model's own records must give "none".
 
 mod common;
 
@@ -86,9 +86,8 @@ fn a_thicker_rod_is_found_and_sized() {
 
 #[test]
 fn a_speed_sensor_reading_high_is_found_where_the_displacement_is_known() {
-    // The firmware's 16.65 against 14.65 rpm per count and ms. Where the displacement is
-    // calibrated too, the records cannot tell the two apart: only their product sets
-    // the flow.
+    // The firmware's 16.65 against 14.65 rpm per count and ms, on a pump whose
+    // displacement is known: otherwise only their product sets the flow.
     let k_s = 16.65 / 14.65;
     let exps = with_effect("speed_sensor_scale", "speed_sensor", k_s);
     let mut known = model();
@@ -100,6 +99,23 @@ fn a_speed_sensor_reading_high_is_found_where_the_displacement_is_known() {
         "speed_sensor_k_s",
         k_s,
         0.005 * k_s,
+    );
+}
+
+/// Known failure (24 min): where the displacement is calibrated too, only its product
+/// with the speed reading sets the flow. What the calibration leaves (probably the
+/// motor's back-EMF and viscous torque at another speed) the diagnosis gives to
+/// rod_diameter, decisively, at 1.607 % error. Either "none" or the scale itself (in a
+/// valley with the displacement) would be right.
+#[test]
+#[ignore = "known failure: names rod_diameter for a speed scale the displacement absorbs"]
+fn a_speed_sensor_scale_with_the_displacement_calibrated_names_no_other_effect() {
+    let k_s = 16.65 / 14.65;
+    let d = diagnosed(&with_effect("speed_sensor_scale", "speed_sensor", k_s));
+    assert!(
+        ["none", "speed_sensor_scale"].contains(&d.verdict.as_str()),
+        "{}",
+        d.summary
     );
 }
 
