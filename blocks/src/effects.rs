@@ -249,10 +249,8 @@ fn rod_diameter(d: &mut Diagram, b: &str, n: &[String]) -> Result<(), String> {
         Some(ab) if params.get("ap") != Some(ab) => ab.clone(),
         _ => return Err(format!("'{b}' is a double-rod cylinder (ab = ap)")),
     };
-    let scaled = |v: &ParamValue| match v {
-        ParamValue::Number(x) => Ok(format!("{x:e} * {}", n[0])),
-        ParamValue::Text(t) => Ok(format!("({t}) * {}", n[0])),
-        _ => Err(format!("'{b}.ab' is not a number or an expression")),
+    let scaled = |v: &ParamValue| {
+        times(v, &n[0]).ok_or_else(|| format!("'{b}.ab' is not a number or an expression"))
     };
     if let ParamValue::Text(name) = &ab {
         if let Some(at) = d.parameters.get_index_of(name) {
@@ -280,11 +278,20 @@ fn speed_sensor_scale(d: &mut Diagram, b: &str, n: &[String]) -> Result<(), Stri
     }
     let gain = match d.blocks[b].params.get("gain") {
         None => n[0].clone(),
-        Some(ParamValue::Number(g)) => format!("{g:e} * {}", n[0]),
-        Some(ParamValue::Text(g)) => format!("({g}) * {}", n[0]),
-        Some(_) => return Err(format!("'{b}.gain' is not a number or an expression")),
+        Some(g) => {
+            times(g, &n[0]).ok_or_else(|| format!("'{b}.gain' is not a number or an expression"))?
+        }
     };
     set(d, b, &[("gain", ParamValue::Text(gain))])
+}
+
+/// The expression `value` times the parameter `factor`; None for a list or a table.
+fn times(value: &ParamValue, factor: &str) -> Option<String> {
+    match value {
+        ParamValue::Number(x) => Some(format!("{x:e} * {factor}")),
+        ParamValue::Text(t) => Some(format!("({t}) * {factor}")),
+        _ => None,
+    }
 }
 
 /// Every effect of the catalog, as a list.
