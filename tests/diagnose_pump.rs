@@ -12,7 +12,12 @@ use servoscope_engine::Model;
 use std::f64::consts::PI;
 
 /// The candidates offered: the pump-side effects.
-const OFFERED: [&str; 3] = ["rod_diameter", "speed_sensor_scale", "pump_leakage"];
+const OFFERED: [&str; 4] = [
+    "rod_diameter",
+    "speed_sensor_scale",
+    "pump_leakage",
+    "valve_restriction",
+];
 
 /// The loads of the records (N).
 const LOADS: [f64; 2] = [0.0, 8000.0];
@@ -100,6 +105,17 @@ fn a_speed_sensor_reading_high_is_found_where_the_displacement_is_known() {
         k_s,
         0.005 * k_s,
     );
+}
+
+#[test]
+fn a_make_up_valve_narrower_than_drawn_is_found_on_its_own_line() {
+    // V3 feeds line B from the accumulator while the rod extends: 0.2 mm^2 open, where
+    // the model draws an ideal 100 mm^2 switch shared with V2.
+    let k_a = 2e-3;
+    let d = diagnosed(&with_effect("valve_restriction", "v3", k_a));
+    assert_eq!(d.candidates[0].block, "v3", "{}", d.summary);
+    // Within 5 % of the area (the orifice law carries it as k_A squared in the drop).
+    assert_found(&d, "valve_restriction", "v3_k_A", k_a, 0.05 * k_a);
 }
 
 /// Known failure (24 min): where the displacement is calibrated too, only its product

@@ -222,6 +222,18 @@ pub const CATALOG: &[Effect] = &[
         symptom: "load-dependent start-of-motion lag",
         rewrite: |d, b, n| bind(d, b, &[("t_sw", &n[0])]),
     },
+    Effect {
+        id: "valve_restriction",
+        attaches_to: &["onoff_valve"],
+        // Within 10 % of the drawn area is the discharge coefficient's own uncertainty.
+        params: &[param("k_A", (1e-4, 1.0), 1.0, true, "").at_least(Size::Absolute(0.1))],
+        starts: &[&[1.0], &[1e-2], &[2e-3]],
+        summary: "an on/off valve opens to k_A times its drawn flow area: a small cartridge \
+                  valve, not an ideal switch",
+        symptom: "a low-pressure chamber that dips below the reservoir or accumulator while \
+                  it draws make-up flow through the valve",
+        rewrite: valve_restriction,
+    },
 ];
 
 /// Laminar orifice: an orifice block switches to the Reynolds law; either binds Re_t.
@@ -283,6 +295,18 @@ fn speed_sensor_scale(d: &mut Diagram, b: &str, n: &[String]) -> Result<(), Stri
         }
     };
     set(d, b, &[("gain", ParamValue::Text(gain))])
+}
+
+/// Valve restriction: this valve's open area times `k_A` (a shared area parameter stays
+/// as it is for the other valves).
+fn valve_restriction(d: &mut Diagram, b: &str, n: &[String]) -> Result<(), String> {
+    let area = match d.blocks[b].params.get("area") {
+        None => return Err(format!("'{b}' has no drawn area to restrict")),
+        Some(a) => {
+            times(a, &n[0]).ok_or_else(|| format!("'{b}.area' is not a number or an expression"))?
+        }
+    };
+    set(d, b, &[("area", ParamValue::Text(area))])
 }
 
 /// The expression `value` times the parameter `factor`; None for a list or a table.
@@ -446,7 +470,7 @@ mod tests {
     }
 
     #[test]
-    fn rod_and_speed_scale_attach_to_single_rod_cylinders_and_speed_sensors_only() {
+    fn rod_speed_scale_and_restriction_attach_to_their_blocks_only() {
         let (rod, speed) = (
             effect("rod_diameter").unwrap(),
             effect("speed_sensor_scale").unwrap(),
@@ -464,6 +488,19 @@ mod tests {
         let scope: Scope = [("cylinder_k_ab".to_string(), 0.9)].into();
         let p = Model::from_diagram(d).parameters(&scope).unwrap();
         assert!((p["A_B"] - 0.9 * 0.001649336).abs() < 1e-15, "{}", p["A_B"]);
+        // A restriction scales its own valve, not the area parameter it shares.
+        let d = effect("valve_restriction")
+            .unwrap()
+            .apply(&m.diagram, "v3")
+            .unwrap();
+        assert_eq!(
+            d.blocks["v3"].params["area"],
+            ParamValue::Text("(A_V23) * v3_k_A".into())
+        );
+        assert_eq!(
+            d.blocks["v2"].params["area"],
+            m.diagram.blocks["v2"].params["area"]
+        );
         let d = speed.apply(&m.diagram, "speed_sensor").unwrap();
         assert_eq!(
             d.blocks["speed_sensor"].params["gain"],
