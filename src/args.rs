@@ -216,6 +216,10 @@ pub struct ApplyArgs {
     /// Block to attach it to (needed when several blocks qualify).
     #[arg(long)]
     pub block: Option<String>,
+    /// Bounded parameters to keep at the model's values, e.g. those the runs do not
+    /// determine: --hold R_a,k_TP (the effect's own are always fitted).
+    #[arg(long, value_delimiter = ',')]
+    pub hold: Vec<String>,
     #[command(flatten)]
     pub data: DataArgs,
     #[command(flatten)]

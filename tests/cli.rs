@@ -102,6 +102,29 @@ fn errors_are_one_line_and_leave_existing_outputs_alone() {
     );
     let (ok, _, err) = servoscope(&["run", &model(), "--set", "bta=1e9"], dir.path());
     assert!(!ok && err.contains("did you mean 'beta'"), "{err}");
+    // A held parameter the fit could not have moved is refused before anything runs.
+    std::fs::write(dir.path().join("cmd.csv"), "t,x_cmd\n0,0\n0.01,0\n").unwrap();
+    let (ok, _, err) = servoscope(
+        &[
+            "apply",
+            &model(),
+            "--effect",
+            "sensor_lag",
+            "--hold",
+            "bta",
+            "--data",
+            "cmd.csv",
+            "-o",
+            "held.ron",
+        ],
+        dir.path(),
+    );
+    assert!(
+        !ok && err.trim().lines().count() == 1
+            && err.contains("--hold bta: the model has no such parameter"),
+        "{err}"
+    );
+    assert!(!dir.path().join("held.ron").exists());
     // Values that do not parse are refused before anything runs, in one line.
     for (args, expected) in [
         (vec!["run", "m.ron", "--set", "beta"], "NAME=VALUE"),

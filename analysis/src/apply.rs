@@ -4,7 +4,7 @@
 
 use crate::diagnose::{with_values, Candidate, Diagnosis};
 use crate::experiment::{check_inputs, data_key, Experiment, Undriven};
-use crate::fit::{fit_model, noise_map, FitOptions, FitResult, Objective};
+use crate::fit::{fit_model, noise_map, uncertain_params, FitOptions, FitResult, Objective};
 use crate::metrics::compare;
 use servoscope_engine::diagram::{Diagram, Simulation, Version};
 use servoscope_engine::effect::{version_label, Effect};
@@ -19,6 +19,9 @@ pub struct ApplyOptions {
     /// The fit of the effect's and the uncertain parameters, from the model's values or
     /// the effect's catalogued starts, whichever fits better.
     pub fit: FitOptions,
+    /// Bounded parameters kept at the model's values: those the measurements do not
+    /// determine. The effect's own parameters are always fitted.
+    pub hold: Vec<String>,
 }
 
 impl Default for ApplyOptions {
@@ -28,6 +31,7 @@ impl Default for ApplyOptions {
                 phase_free: true,
                 ..FitOptions::default()
             },
+            hold: Vec::new(),
         }
     }
 }
@@ -71,6 +75,7 @@ pub fn apply_effect(
         diagram: effect.apply(&model.diagram, &block).map_err(Error::Usage)?,
         source: model.source.clone(),
     };
+    let fitted = fitted_names(&with_effect, &effect.param_names(&block), &options.hold)?;
     if exps.is_empty() {
         return Err(Error::Usage("apply needs measurements".into()));
     }
@@ -82,7 +87,7 @@ pub fn apply_effect(
     let noise = noise_map(exps, &model.diagram.outport_names());
     let starts = effect.start_scopes(&block);
     let objective = Objective::new(&with_effect, registry, exps, sim, noise);
-    let (fit, _) = fit_model(&objective, &options.fit, &starts, None)?;
+    let (fit, _) = fit_model(&objective, &options.fit, &starts, fitted.as_deref())?;
     let error_after = fit.after.as_ref().map_or(f64::NAN, |c| c.error);
     let version = Version {
         label: version_label(effect.id, &block),
@@ -105,6 +110,35 @@ pub fn apply_effect(
         version,
         undriven,
     })
+}
+
+/// The parameters to fit when some are held: every bounded one but `hold` (None: all).
+fn fitted_names(model: &Model, own: &[String], hold: &[String]) -> Result<Option<Vec<String>>> {
+    if hold.is_empty() {
+        return Ok(None);
+    }
+    let bounded: Vec<String> = uncertain_params(model, None)?
+        .into_iter()
+        .map(|p| p.name)
+        .collect();
+    for h in hold {
+        if own.contains(h) {
+            return Err(Error::Usage(format!(
+                "--hold {h}: the effect's own parameter is always fitted"
+            )));
+        }
+        if !bounded.contains(h) {
+            let why = if model.diagram.parameters.contains_key(h) {
+                "it has no bounds, so no fit moves it"
+            } else {
+                "the model has no such parameter"
+            };
+            return Err(Error::Usage(format!("--hold {h}: {why}")));
+        }
+    }
+    Ok(Some(
+        bounded.into_iter().filter(|b| !hold.contains(b)).collect(),
+    ))
 }
 
 /// The block `effect` goes on: `block` if given, else the only one it can attach to.
@@ -176,6 +210,25 @@ mod tests {
         servoscope_engine::Model::load(std::path::Path::new(path))
             .unwrap()
             .diagram
+    }
+
+    #[test]
+    fn held_parameters_are_left_out_of_the_fit_and_bad_names_refused() {
+        let m = servoscope_engine::Model::from_diagram(eha_pump());
+        let own = ["v3_k_A".to_string()];
+        let held = ["R_a".to_string(), "k_TP".to_string()];
+        let fitted = fitted_names(&m, &own, &held).unwrap().unwrap();
+        assert!(fitted.contains(&"D_p".to_string()) && fitted.contains(&"B_v".to_string()));
+        assert!(!fitted.iter().any(|f| held.contains(f)), "{fitted:?}");
+        assert_eq!(fitted_names(&m, &own, &[]).unwrap(), None);
+        for (name, why) in [
+            ("rho", "has no bounds"),
+            ("nope", "no such parameter"),
+            ("v3_k_A", "always fitted"),
+        ] {
+            let err = fitted_names(&m, &own, &[name.to_string()]).unwrap_err();
+            assert!(err.to_string().contains(why), "{name}: {err}");
+        }
     }
 
     #[test]

@@ -297,7 +297,10 @@ pub fn apply(a: &ApplyArgs) -> Result<()> {
         &exps,
         &settings(&model, &a.sim),
         &overrides(&a.sim),
-        &ApplyOptions::default(),
+        &ApplyOptions {
+            hold: a.hold.clone(),
+            ..ApplyOptions::default()
+        },
         &|m: &str| status.line(m),
     )?;
     status.finish();
