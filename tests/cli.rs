@@ -121,7 +121,7 @@ fn errors_are_one_line_and_leave_existing_outputs_alone() {
     );
     assert!(
         !ok && err.trim().lines().count() == 1
-            && err.contains("--hold bta: the model has no such parameter"),
+            && err.contains("cannot hold 'bta': the model has no such parameter"),
         "{err}"
     );
     assert!(!dir.path().join("held.ron").exists());

@@ -124,7 +124,7 @@ fn fitted_names(model: &Model, own: &[String], hold: &[String]) -> Result<Option
     for h in hold {
         if own.contains(h) {
             return Err(Error::Usage(format!(
-                "--hold {h}: the effect's own parameter is always fitted"
+                "cannot hold '{h}': the effect's own parameter is always fitted"
             )));
         }
         if !bounded.contains(h) {
@@ -133,7 +133,7 @@ fn fitted_names(model: &Model, own: &[String], hold: &[String]) -> Result<Option
             } else {
                 "the model has no such parameter"
             };
-            return Err(Error::Usage(format!("--hold {h}: {why}")));
+            return Err(Error::Usage(format!("cannot hold '{h}': {why}")));
         }
     }
     Ok(Some(
