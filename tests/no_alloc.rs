@@ -1,27 +1,40 @@
 //! The stepping loop allocates nothing: a run ten times longer makes exactly as many
 //! allocations as a short one (all of them at set-up), for every solver, interpreted or
-//! with the generated kernel.
+//! with the generated kernel. Runs step on the calling thread, whose allocations count.
 
 mod common;
 
 use servoscope_engine::expr::Scope;
 use servoscope_engine::{simulate, Inputs, RunSpec, Series};
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    // Per thread: the test harness's own threads allocate while a run is measured.
+    // Const-initialised with no destructor, so reading it never allocates.
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count() {
+    let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
+}
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(Cell::get)
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -67,10 +80,14 @@ fn allocations_of_a_run(solver: &str, kernel: bool, t_end: f64) -> usize {
         breakpoints: vec![0.01, 0.011],
         ..RunSpec::default()
     };
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = allocations();
     let tr = simulate(&mut c, &sim, &mut inputs, &spec, &mut |_| true).unwrap();
-    let n = ALLOCATIONS.load(Ordering::Relaxed) - before;
+    let n = allocations() - before;
     assert!(tr.stats.steps > 100, "{solver}: the run did work");
+    assert!(
+        n > 0,
+        "{solver}: set-up allocates, so the counter sees this thread"
+    );
     n
 }
 
