@@ -118,13 +118,12 @@ fn a_make_up_valve_narrower_than_drawn_is_found_on_its_own_line() {
     assert_found(&d, "valve_restriction", "v3_k_A", k_a, 0.05 * k_a);
 }
 
-/// Known failure (24 min): where the displacement is calibrated too, only its product
-/// with the speed reading sets the flow. What the calibration leaves (probably the
-/// motor's back-EMF and viscous torque at another speed) the diagnosis gives to
-/// rod_diameter, decisively, at 1.607 % error. Either "none" or the scale itself (in a
-/// valley with the displacement) would be right.
+/// Where the displacement is calibrated too, only its product with the speed reading
+/// sets the flow, and the calibration absorbs the scale into the displacement. Screened
+/// on the calibration, the scale then gains nothing; screened on the nominal model it
+/// does, so refinement fits it. Either "none" or the scale itself (in a valley with the
+/// displacement) is right; another effect is not.
 #[test]
-#[ignore = "known failure: names rod_diameter for a speed scale the displacement absorbs"]
 fn a_speed_sensor_scale_with_the_displacement_calibrated_names_no_other_effect() {
     let k_s = 16.65 / 14.65;
     let d = diagnosed(&with_effect("speed_sensor_scale", "speed_sensor", k_s));

@@ -1,13 +1,13 @@
 //! Diagnosis: which catalogued physical effect is the model missing, if any?
 //!
 //! The phases: calibrate the baseline; stop at the noise floor ("nothing is missing");
-//! screen every applicable (effect, block) candidate on the calibrated model; refine the
-//! leaders jointly with the uncertain parameters from two starts (the calibration, and
-//! the nominal model with the effect screened over its range, since a calibration may
-//! have absorbed the effect); re-calibrate the baseline from each leader's values, so
-//! that a gain the optimiser merely found on the way is not credited to the effect;
-//! cross-validate across the experiment files; then judge each candidate by the tests of
-//! [`Verdict`] and name the best that passes them all.
+//! screen every applicable (effect, block) candidate on the calibrated model, and on the
+//! nominal model where the effect moves it towards the data (a calibration may have
+//! absorbed the effect); refine the leaders of the better screen jointly with the
+//! uncertain parameters from both starts; re-calibrate the baseline from each leader's
+//! values, so that a gain the optimiser merely found on the way is not credited to the
+//! effect; cross-validate across the experiment files; then judge each candidate by the
+//! tests of [`Verdict`] and name the best that passes them all.
 //!
 //! Gains are penalised likelihood ratios: the chi-square decrease, divided by the
 //! dispersion of the richer model when it misfits beyond the noise (quasi-likelihood:
@@ -75,6 +75,10 @@ pub struct Candidate {
     /// Fitted values of every parameter (the shared ones too), for the warm re-calibration.
     #[serde(skip)]
     values: Scope,
+    /// The effect's values screened on the nominal model and their gain, when screened
+    /// there: refinement goes by the better of the two screens.
+    #[serde(skip)]
+    from_nominal: Option<(Scope, f64)>,
 }
 
 /// The verdict's margins, in the units of the gains (penalised chi-square).
@@ -335,6 +339,14 @@ impl<'a> Diagnoser<'a> {
                     let obj = self.obj.on_model(&m);
                     fit_model(&obj, &screen_opts, &effect_starts(e, b), Some(&names)).ok()
                 });
+                let nominal = self.screen_nominal(e, b, prepared.baseline.chi2.0, &screen_opts);
+                if let Some(f) = &nominal {
+                    (self.progress)(&format!(
+                        "  {} on {b}, on the nominal model: chi2/N {:.3}",
+                        e.id,
+                        f.chi2.0 / n
+                    ));
+                }
                 if let Some((res, _)) = &fitted {
                     (self.progress)(&format!(
                         "  {} on {b}: chi2/N {:.3} ({} simulations)",
@@ -348,10 +360,35 @@ impl<'a> Diagnoser<'a> {
                     effect: e.id.to_string(),
                     block: b.clone(),
                     fit: fitted.as_ref().map(|(res, _)| Fitted::of(&stage(res))),
+                    nominal,
                     comparison: fitted.and_then(|(res, _)| res.after),
                 }
             })
             .collect())
+    }
+
+    /// The effect's own parameters fitted on the nominal model, where one of its starts
+    /// brings the nominal model nearer the data than `chi2_nominal`: a calibration that
+    /// absorbed the effect leaves it no gain to screen, the nominal model does not.
+    fn screen_nominal(
+        &self,
+        e: &Effect,
+        block: &str,
+        chi2_nominal: f64,
+        opts: &FitOptions,
+    ) -> Option<Fitted> {
+        let m = self.model_of(&e.apply(&self.obj.model.diagram, block).ok()?);
+        let obj = self.obj.on_model(&m);
+        let names = e.param_names(block);
+        let params = crate::fit::uncertain_params(&m, Some(&names)).ok()?;
+        let scope = m.parameters(&obj.base).ok()?;
+        let own: Vec<f64> = params.iter().map(|p| scope[&p.name]).collect();
+        let start = best_start(&obj, &params, &own, &effect_starts(e, block))?;
+        if obj.chi2_at(&params, &start)? >= chi2_nominal {
+            return None;
+        }
+        let res = crate::fit::fit(&obj, &params, &start, opts, &|_, _| {}).ok()?;
+        Some(Fitted::of(&stage(&res)))
     }
 
     /// The diagnosis from the screened candidates: the leaders refined, the baseline
@@ -483,16 +520,12 @@ impl<'a> Diagnoser<'a> {
                 };
                 let names = e.param_names(&s.block);
                 let st = fit.stage(Some(comparison));
-                Some(Ok(candidate(
-                    e,
-                    &s.block,
-                    &m,
-                    &fit.scope(),
-                    st,
-                    &names,
-                    chi2_cal,
-                    n,
-                )))
+                let mut c = candidate(e, &s.block, &m, &fit.scope(), st, &names, chi2_cal, n);
+                c.from_nominal = s.nominal.map(|f| {
+                    let k = names.len() as f64;
+                    (f.scope(), penalised_gain(chi2_cal, f.chi2.0, k, n))
+                });
+                Some(Ok(c))
             })
             .collect()
     }
@@ -502,7 +535,7 @@ impl<'a> Diagnoser<'a> {
     /// candidate explains the data to their noise, no other can explain them better, and
     /// the rest keep their screened fits.
     fn refine(&self, candidates: &mut [Candidate], chi2_cal: f64, floor: &NoiseFloor) {
-        let lead = leaders(candidates, self.opts.refine);
+        let lead = promising(candidates, self.opts.refine);
         let n = floor.n_residuals;
         for (k, &i) in lead.iter().enumerate() {
             (self.progress)(&format!(
@@ -530,7 +563,10 @@ impl<'a> Diagnoser<'a> {
         let obj = self.obj.on_model(&m);
         let params = crate::fit::uncertain_params(&m, None).ok()?;
         let own: Vec<f64> = params.iter().map(|p| c.values[&p.name]).collect();
-        let from_nominal = self.nominal_starts(e, &c.block, &c.params);
+        let mut from_nominal = self.nominal_starts(e, &c.block, &c.params);
+        if let Some((values, _)) = &c.from_nominal {
+            from_nominal.insert(0, self.on_nominal(values.clone()));
+        }
         let nominal = best_start(&obj, &params, &own, &from_nominal).unwrap_or(own.clone());
         // The start that fits better gets the global fit, the other a local one.
         let mut starts = [own, nominal];
@@ -575,7 +611,19 @@ impl<'a> Diagnoser<'a> {
         block: &str,
         screened: &IndexMap<String, (f64, f64)>,
     ) -> Vec<Scope> {
-        let nominal: Scope = self
+        let mut starts =
+            vec![self.on_nominal(screened.iter().map(|(k, v)| (k.clone(), v.0)).collect())];
+        starts.extend(
+            effect_starts(e, block)
+                .into_iter()
+                .map(|s| self.on_nominal(s)),
+        );
+        starts
+    }
+
+    /// The model's own parameter values, with `effect_values` over them.
+    fn on_nominal(&self, effect_values: Scope) -> Scope {
+        let mut s: Scope = self
             .obj
             .model
             .diagram
@@ -583,16 +631,8 @@ impl<'a> Diagnoser<'a> {
             .keys()
             .filter_map(|k| Some((k.clone(), *self.nominal.get(k)?)))
             .collect();
-        let on_nominal = |effect_values: Scope| {
-            let mut s = nominal.clone();
-            s.extend(effect_values);
-            s
-        };
-        let mut starts = vec![on_nominal(
-            screened.iter().map(|(k, v)| (k.clone(), v.0)).collect(),
-        )];
-        starts.extend(effect_starts(e, block).into_iter().map(on_nominal));
-        starts
+        s.extend(effect_values);
+        s
     }
 
     /// The baseline re-calibrated from the values of the shared parameters of each
@@ -732,8 +772,12 @@ fn dispersion(chi2: f64, n: usize) -> f64 {
 
 /// The penalised gain of `c` over a baseline of chi-square `chi2_ref`.
 fn gain(chi2_ref: f64, c: &Candidate, n: usize) -> f64 {
-    let k = c.params.len() as f64;
-    (chi2_ref - c.chi2) / dispersion(c.chi2, n) - k * (n as f64).ln()
+    penalised_gain(chi2_ref, c.chi2, c.params.len() as f64, n)
+}
+
+/// The penalised gain of a model of chi-square `chi2` with `k` more parameters.
+fn penalised_gain(chi2_ref: f64, chi2: f64, k: f64, n: usize) -> f64 {
+    (chi2_ref - chi2) / dispersion(chi2, n) - k * (n as f64).ln()
 }
 
 /// A candidate from its fit: the values of every fitted parameter and the fit's figures,
@@ -771,6 +815,7 @@ fn candidate(
         diagram,
         comparison: st.comparison,
         values,
+        from_nominal: None,
     };
     c.bic_gain = gain(chi2_calibrated, &c, n);
     c
@@ -787,6 +832,20 @@ fn leaders(candidates: &[Candidate], k: usize) -> Vec<usize> {
         .filter(|&i| candidates[i].bic_gain > 0.0)
         .take(k)
         .collect()
+}
+
+/// The first `k` candidates with a positive gain from either screen, the best first.
+fn promising(candidates: &[Candidate], k: usize) -> Vec<usize> {
+    let promise = |c: &Candidate| match &c.from_nominal {
+        Some((_, g)) => g.max(c.bic_gain),
+        None => c.bic_gain,
+    };
+    let mut lead: Vec<usize> = (0..candidates.len())
+        .filter(|&i| promise(&candidates[i]) > 0.0)
+        .collect();
+    lead.sort_by(|&a, &b| promise(&candidates[b]).total_cmp(&promise(&candidates[a])));
+    lead.truncate(k);
+    lead
 }
 
 /// Two folds of experiments, alternating in file order; None with fewer than two.

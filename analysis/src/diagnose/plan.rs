@@ -95,6 +95,9 @@ pub struct Screened {
     pub effect: String,
     pub block: String,
     pub fit: Option<Fitted>,
+    /// The same fitted on the nominal model, where the effect moves it towards the data.
+    #[serde(default)]
+    pub nominal: Option<Fitted>,
     #[serde(skip)]
     pub(super) comparison: Option<Comparison>,
 }
