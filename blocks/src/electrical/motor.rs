@@ -12,6 +12,17 @@ use servoscope_engine::{Block, BlockSpec, Built, Io, ParamResult, Params, Quanti
 /// ```
 ///
 /// No-load steady speed `omega = kt v / (kt ke + R b)`. States `i`, `omega`.
+///
+/// A drive with a current limit `i_max` cuts the voltage back by a current loop of time
+/// constant `tau_i` once |i| nears the limit (a chopper's limit, averaged):
+///
+/// ```text
+/// v_max = ke omega + R i_max + (L / tau_i) (i_max - i)
+/// v_min = ke omega - R i_max - (L / tau_i) (i_max + i)
+/// L di/dt = clamp(v, v_min, v_max) - R i - ke omega
+/// ```
+///
+/// Below the limit the clamp does not act; at it, di/dt = 0.
 pub struct DcMotor {
     r: f64,
     l: f64,
@@ -20,6 +31,28 @@ pub struct DcMotor {
     j: f64,
     b: f64,
     omega0: f64,
+    limit: Option<CurrentLimit>,
+}
+
+/// A drive's current limit: the largest |i| (A) and its loop's time constant (s).
+struct CurrentLimit {
+    i_max: f64,
+    tau_i: f64,
+}
+
+impl DcMotor {
+    /// The voltage the drive applies for a command `v` at current `i` and speed `w`.
+    fn applied(&self, v: f64, i: f64, w: f64) -> f64 {
+        match &self.limit {
+            None => v,
+            Some(CurrentLimit { i_max, tau_i }) => {
+                let (emf, k) = (self.ke * w, self.l / tau_i);
+                let v_max = emf + self.r * i_max + k * (i_max - i);
+                let v_min = emf - self.r * i_max - k * (i_max + i);
+                v.clamp(v_min, v_max)
+            }
+        }
+    }
 }
 
 impl Block for DcMotor {
@@ -33,7 +66,8 @@ impl Block for DcMotor {
     }
     fn derivatives(&self, io: &Io, dx: &mut [f64]) {
         let (i, w) = (io.x[0], io.x[1]);
-        dx[0] = (io.u[0] - self.r * i - self.ke * w) / self.l;
+        let v = self.applied(io.u[0], i, w);
+        dx[0] = (v - self.r * i - self.ke * w) / self.l;
         dx[1] = (self.kt * i - self.b * w - io.u[1]) / self.j;
     }
 }
@@ -46,6 +80,19 @@ pub fn build_dc_motor(p: &Params) -> ParamResult<Built> {
     let j = p.positive("j", 1e-4, "kg m^2", "rotor inertia")?;
     let b = p.non_negative("b", 1e-5, "N m s/rad", "viscous friction")?;
     let omega0 = p.number("omega0", 0.0, "rad/s", "initial speed")?;
+    let i_max = p.positive(
+        "i_max",
+        f64::MAX,
+        "A",
+        "drive current limit (none by default)",
+    )?;
+    let tau_i = p.positive(
+        "tau_i",
+        2e-4,
+        "s",
+        "time constant of the current-limit loop",
+    )?;
+    let limit = (i_max < f64::MAX).then_some(CurrentLimit { i_max, tau_i });
     Ok(Built::new(
         BlockSpec::new()
             .input_lagged("v", Quantity::Voltage, "armature voltage")
@@ -63,6 +110,7 @@ pub fn build_dc_motor(p: &Params) -> ParamResult<Built> {
             j,
             b,
             omega0,
+            limit,
         },
     ))
 }
@@ -153,6 +201,46 @@ mod tests {
         let out = h.run(0.8, 1e-5, &|_| vec![24.0, 0.05]);
         let w2 = (kt * 24.0 - r * 0.05) / (kt * ke + r * b);
         assert!((out.last().unwrap().1[0] - w2).abs() < 1e-5 * w2);
+    }
+
+    #[test]
+    fn a_current_limit_holds_the_stalled_motor_at_its_limit() {
+        let kind = BlockKind {
+            name: "dc_motor",
+            category: "electrical",
+            summary: "",
+            build: build_dc_motor,
+        };
+        // 24 V on a held rotor would drive 75 A through 0.32 Ohm; the drive allows 20 A.
+        let (r, l, i_max, tau_i) = (0.32, 2e-3, 20.0, 2e-4);
+        let limited = [
+            ("i_max", ParamValue::Number(i_max)),
+            ("tau_i", ParamValue::Number(tau_i)),
+            ("j", ParamValue::Number(1e3)),
+        ];
+        let mut h = Harness::new(testkit::build(&kind, &limited).unwrap());
+        let out = h.run(0.05, 1e-6, &|_| vec![24.0, 0.0]);
+        // Full voltage until the loop takes over near the limit: L di/dt = 24 V at first.
+        let (t1, y1) = out.iter().find(|(t, _)| *t >= 1e-4).unwrap();
+        assert!(
+            (y1[1] - 24.0 / l * t1).abs() < 0.02 * y1[1],
+            "i {} at {t1}",
+            y1[1]
+        );
+        // Then the current settles at the limit within a few tau_i of reaching it, and
+        // stays (the rotor's speed stays near zero, so the back-EMF is negligible).
+        let settled = out.iter().filter(|(t, _)| *t > 0.01);
+        for (t, y) in settled {
+            assert!((y[1] - i_max).abs() < 1e-3 * i_max, "i {} at {t}", y[1]);
+        }
+        // and in reverse
+        let out = h.run(0.1, 1e-6, &|_| vec![-24.0, 0.0]);
+        let i_end = out.last().unwrap().1[1];
+        assert!((i_end + i_max).abs() < 1e-3 * i_max, "i {i_end}");
+        // Below the limit the drive does not act: a 5 V stall draws 5/R.
+        let out = h.run(0.2, 1e-6, &|_| vec![5.0, 0.0]);
+        let i_end = out.last().unwrap().1[1];
+        assert!((i_end - 5.0 / r).abs() < 1e-3 * 5.0 / r, "i {i_end}");
     }
 
     #[test]
