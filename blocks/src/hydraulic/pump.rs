@@ -7,7 +7,9 @@ use servoscope_engine::{Block, BlockKind, BlockSpec, Built, Io, ParamResult, Par
 /// HydraulicVariableDisplacementPump, HydraulicMotorQ):
 ///
 /// with `D = d eps` (`eps = 1` for a fixed machine) and `dp` the pressure rise across it,
-/// - leakage `k_l dp` from the high to the low port,
+/// - leakage `k_l dp (1 + |dp| / p_l)` from the high to the low port: the gaps open
+///   under pressure, and `p_l` is where the leakage coefficient has doubled (none by
+///   default),
 /// - friction torque `b_v omega + (t_c + k_tp |dp|) tanh(omega / w_eps)` (`k_tp` is the
 ///   pressure-dependent friction of the Simscape analytical pump, Ivliev et al.: `T_0 + k_TP
 ///   |dp|`).
@@ -15,6 +17,7 @@ use servoscope_engine::{Block, BlockKind, BlockSpec, Built, Io, ParamResult, Par
 struct Machine {
     d: f64,
     k_l: f64,
+    p_l: f64,
     b_v: f64,
     t_c: f64,
     k_tp: f64,
@@ -22,6 +25,12 @@ struct Machine {
 }
 
 impl Machine {
+    /// Leakage flow from the high to the low port at a pressure difference `dp`.
+    #[inline]
+    fn leakage(&self, dp: f64) -> f64 {
+        self.k_l * dp * (1.0 + dp.abs() / self.p_l)
+    }
+
     #[inline]
     fn friction(&self, omega: f64, dp: f64) -> f64 {
         self.b_v * omega + (self.t_c + self.k_tp * dp.abs()) * (omega / self.w_eps).tanh()
@@ -37,6 +46,12 @@ fn read_machine(p: &Params) -> ParamResult<Machine> {
             "displacement per radian (Hopsan's D per revolution is 2 pi d)",
         )?,
         k_l: p.non_negative("k_l", 0.0, "m^3/(s Pa)", "leakage across the machine")?,
+        p_l: p.positive(
+            "p_l",
+            f64::MAX,
+            "Pa",
+            "pressure difference at which the leakage coefficient doubles (none by default)",
+        )?,
         b_v: p.non_negative("b_v", 0.0, "N m s/rad", "viscous friction torque")?,
         t_c: p.non_negative("t_c", 0.0, "N m", "Coulomb friction torque")?,
         k_tp: p.non_negative(
@@ -74,7 +89,7 @@ impl Block for Pump {
         let (omega, p_in, p_out) = (io.u[0], io.u[1], io.u[2]);
         let eps = if self.variable { io.u[3] } else { 1.0 };
         let (d, dp) = (self.m.d * eps, p_out - p_in);
-        y[0] = d * omega - self.m.k_l * dp;
+        y[0] = d * omega - self.m.leakage(dp);
         y[1] = d * dp + self.m.friction(omega, dp);
     }
 }
@@ -136,7 +151,7 @@ impl Block for Motor {
         let (omega, p_a, p_b) = (io.u[0], io.u[1], io.u[2]);
         let eps = if self.variable { io.u[3] } else { 1.0 };
         let (d, dp) = (self.m.d * eps, p_a - p_b);
-        y[0] = d * omega + self.m.k_l * dp;
+        y[0] = d * omega + self.m.leakage(dp);
         y[1] = d * dp - self.m.friction(omega, dp);
     }
 }
@@ -208,6 +223,28 @@ mod tests {
             (y[0] - 1e-4).abs() < 1e-18 && (y[1] - 5.0).abs() < 1e-12,
             "{y:?}"
         );
+    }
+
+    #[test]
+    fn leakage_grows_with_pressure_to_twice_at_p_l() {
+        let p = [
+            ("d", 2e-6.into()),
+            ("k_l", 1e-12.into()),
+            ("p_l", 2e7.into()),
+        ];
+        let h = Harness::new(tk_build(&PUMP, &p).unwrap());
+        // At dp = p_l the loss is twice the constant coefficient's; at dp -> 0 it is it.
+        let y = h.outputs(&[0.0, 0.0, 2e7]);
+        assert!((y[0] + 2.0 * 1e-12 * 2e7).abs() < 1e-18, "{}", y[0]);
+        let y = h.outputs(&[0.0, 0.0, 1e3]);
+        assert!(
+            (y[0] + 1e-12 * 1e3 * (1.0 + 1e3 / 2e7)).abs() < 1e-22,
+            "{}",
+            y[0]
+        );
+        // Reversed pressure, reversed leakage, same size.
+        let y = h.outputs(&[0.0, 2e7, 0.0]);
+        assert!((y[0] - 2.0 * 1e-12 * 2e7).abs() < 1e-18, "{}", y[0]);
     }
 
     #[test]
