@@ -12,11 +12,13 @@ use servoscope_engine::Model;
 use std::f64::consts::PI;
 
 /// The candidates offered: the pump-side effects.
-const OFFERED: [&str; 4] = [
+const OFFERED: [&str; 6] = [
+    "hose_compliance",
     "rod_diameter",
     "speed_sensor_scale",
     "pump_leakage",
     "valve_restriction",
+    "motor_current_limit",
 ];
 
 /// The loads of the records (N).
@@ -45,7 +47,15 @@ fn diagnosed_with(m: Model, exps: &[Experiment]) -> Diagnosis {
     };
     let sim = m.diagram.simulation.clone();
     let reg = servoscope_blocks::registry();
-    diagnose(&m, &reg, &catalog, exps, &sim, &opts, &|_| {}).unwrap()
+    let d = diagnose(&m, &reg, &catalog, exps, &sim, &opts, &|_| {}).unwrap();
+    eprintln!("verdict {}: {}", d.verdict, d.summary);
+    for c in d.candidates.iter().take(4) {
+        eprintln!(
+            "  {} on {}: chi2 {:.4e}, gain {:.1}",
+            c.effect, c.block, c.chi2, c.bic_gain
+        );
+    }
+    d
 }
 
 /// Short records at no load and full load of the model with `id` on `block` at `value`.
@@ -116,6 +126,20 @@ fn a_make_up_valve_narrower_than_drawn_is_found_on_its_own_line() {
     assert_eq!(d.candidates[0].block, "v3", "{}", d.summary);
     // Within 5 % of the area (the orifice law carries it as k_A squared in the drop).
     assert_found(&d, "valve_restriction", "v3_k_A", k_a, 0.05 * k_a);
+}
+
+#[test]
+fn a_drive_current_limit_is_found_under_load() {
+    // The model draws 43 A at 8000 N; a drive that allows 30 A slows the rod under load.
+    let i_max = 30.0;
+    let d = diagnosed(&with_effect("motor_current_limit", "motor", i_max));
+    assert_found(
+        &d,
+        "motor_current_limit",
+        "motor_i_max",
+        i_max,
+        0.05 * i_max,
+    );
 }
 
 /// Where the displacement is calibrated too, only its product with the speed reading

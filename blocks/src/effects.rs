@@ -135,6 +135,19 @@ pub const CATALOG: &[Effect] = &[
         rewrite: |d, b, n| bind(d, b, &[("eps", &n[0])]),
     },
     Effect {
+        id: "hose_compliance",
+        attaches_to: &["volume"],
+        // Off at 1e11 Pa (a steel line, 1 % softer than its oil); meaningful below 1e10.
+        params: &[param("beta_h", (1e7, 1e11), 1e11, true, "Pa").at_least(Size::Absolute(9e10))],
+        starts: &[&[1e11], &[1e9], &[2e8]],
+        summary: "a hose's wall stretches with pressure: the line's stiffness beta_h in \
+                  series with its oil's bulk modulus",
+        symptom: "pressure in a line builds and falls slower than the oil allows; a \
+                  start-of-motion lag that grows with load while the line fills to load \
+                  pressure",
+        rewrite: hose_compliance,
+    },
+    Effect {
         id: "attachment_compliance",
         attaches_to: &["mass"],
         params: &[param("K_a", (1e5, 1e9), 1e9, true, "N/m")],
@@ -212,6 +225,17 @@ pub const CATALOG: &[Effect] = &[
         summary: "pump delivered flow Q = D omega - K_L dp",
         symptom: "flow loss growing with pressure; static error under load",
         rewrite: |d, b, n| bind(d, b, &[("k_l", &n[0])]),
+    },
+    Effect {
+        id: "motor_current_limit",
+        attaches_to: &["dc_motor"],
+        // Off at 10 kA; a limit above 5 kA limits no motor these blocks model.
+        params: &[param("i_max", (0.1, 1e4), 1e4, true, "A").at_least(Size::Absolute(5e3))],
+        starts: &[&[1e4], &[50.0], &[10.0]],
+        summary: "the motor drive limits the armature current to i_max",
+        symptom: "speed under load falls short of what the supply voltage allows, and a \
+                  start under load that accelerates at a constant torque",
+        rewrite: |d, b, n| bind(d, b, &[("i_max", &n[0])]),
     },
     Effect {
         id: "valve_switching_delay",
@@ -307,6 +331,18 @@ fn valve_restriction(d: &mut Diagram, b: &str, n: &[String]) -> Result<(), Strin
         }
     };
     set(d, b, &[("area", ParamValue::Text(area))])
+}
+
+/// Hose compliance: the node's drawn bulk modulus in series with the wall's.
+fn hose_compliance(d: &mut Diagram, b: &str, n: &[String]) -> Result<(), String> {
+    let beta = match d.blocks[b].params.get("beta") {
+        None => return Err(format!("'{b}' draws no bulk modulus to soften")),
+        Some(ParamValue::Number(x)) => format!("{x:e}"),
+        Some(ParamValue::Text(t)) => t.clone(),
+        Some(_) => return Err(format!("'{b}.beta' is not a number or an expression")),
+    };
+    let softened = format!("1 / (1 / ({beta}) + 1 / {})", n[0]);
+    set(d, b, &[("beta", ParamValue::Text(softened))])
 }
 
 /// The expression `value` times the parameter `factor`; None for a list or a table.
@@ -506,6 +542,46 @@ mod tests {
             d.blocks["speed_sensor"].params["gain"],
             ParamValue::Text("speed_sensor_k_s".into())
         );
+    }
+
+    #[test]
+    fn a_current_limit_binds_the_motor_drive() {
+        let e = effect("motor_current_limit").unwrap();
+        assert!(e.targets(&ddv().diagram).is_empty(), "no dc_motor");
+        let m = eha_pump();
+        assert_eq!(e.targets(&m.diagram), ["motor"]);
+        let d = e.apply(&m.diagram, "motor").unwrap();
+        assert_eq!(
+            d.blocks["motor"].params["i_max"],
+            ParamValue::Text("motor_i_max".into())
+        );
+        assert_eq!(d.parameters["motor_i_max"].bounds, Some((0.1, 1e4)));
+    }
+
+    #[test]
+    fn a_hose_softens_its_own_node_only() {
+        let e = effect("hose_compliance").unwrap();
+        let m = eha_pump();
+        assert_eq!(
+            e.targets(&m.diagram),
+            ["node_p", "node_t", "node_a", "node_b"]
+        );
+        let d = e.apply(&m.diagram, "node_a").unwrap();
+        assert_eq!(
+            d.blocks["node_b"].params["beta"],
+            m.diagram.blocks["node_b"].params["beta"]
+        );
+        // 1.2 GPa of oil in series with a 0.4 GPa wall: 0.3 GPa.
+        let scope: Scope = [
+            ("node_a_beta_h".to_string(), 0.4e9),
+            ("beta".to_string(), 1.2e9),
+        ]
+        .into();
+        let ParamValue::Text(t) = &d.blocks["node_a"].params["beta"] else {
+            panic!("beta is an expression")
+        };
+        let v = servoscope_engine::expr::eval(t, &scope).unwrap();
+        assert!((v - 0.3e9).abs() < 1.0, "{v}");
     }
 
     #[test]
