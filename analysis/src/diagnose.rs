@@ -383,7 +383,7 @@ impl<'a> Diagnoser<'a> {
         let params = crate::fit::uncertain_params(&m, Some(&names)).ok()?;
         let scope = m.parameters(&obj.base).ok()?;
         let own: Vec<f64> = params.iter().map(|p| scope[&p.name]).collect();
-        let start = best_start(&obj, &params, &own, &effect_starts(e, block))?;
+        let start = best_start(&obj, &params, &own, &nominal_screen_starts(e, block))?;
         if obj.chi2_at(&params, &start)? >= chi2_nominal {
             return None;
         }
@@ -748,6 +748,17 @@ fn effect_starts(e: &Effect, block: &str) -> Vec<Scope> {
         }
     }
     starts
+}
+
+/// The starts of the screen on the nominal model: the catalogued ones, and the range of
+/// a one-parameter effect. A range point of one parameter of a friction law, the others
+/// off, is no friction at all, and each costs a simulation of every experiment.
+fn nominal_screen_starts(e: &Effect, block: &str) -> Vec<Scope> {
+    if e.params.len() == 1 {
+        effect_starts(e, block)
+    } else {
+        e.start_scopes(block)
+    }
 }
 
 fn stage(res: &FitResult) -> Stage {
