@@ -75,10 +75,10 @@ pub struct Candidate {
     /// Fitted values of every parameter (the shared ones too), for the warm re-calibration.
     #[serde(skip)]
     values: Scope,
-    /// The effect's values screened on the nominal model and their gain, when screened
-    /// there: refinement goes by the better of the two screens.
+    /// The gain of the effect screened on the nominal model, when screened there:
+    /// refinement goes by the better of the two screens.
     #[serde(skip)]
-    from_nominal: Option<(Scope, f64)>,
+    nominal_gain: Option<f64>,
 }
 
 /// The verdict's margins, in the units of the gains (penalised chi-square).
@@ -521,10 +521,9 @@ impl<'a> Diagnoser<'a> {
                 let names = e.param_names(&s.block);
                 let st = fit.stage(Some(comparison));
                 let mut c = candidate(e, &s.block, &m, &fit.scope(), st, &names, chi2_cal, n);
-                c.from_nominal = s.nominal.map(|f| {
-                    let k = names.len() as f64;
-                    (f.scope(), penalised_gain(chi2_cal, f.chi2.0, k, n))
-                });
+                c.nominal_gain = s
+                    .nominal
+                    .map(|f| penalised_gain(chi2_cal, f.chi2.0, names.len() as f64, n));
                 Some(Ok(c))
             })
             .collect()
@@ -563,10 +562,7 @@ impl<'a> Diagnoser<'a> {
         let obj = self.obj.on_model(&m);
         let params = crate::fit::uncertain_params(&m, None).ok()?;
         let own: Vec<f64> = params.iter().map(|p| c.values[&p.name]).collect();
-        let mut from_nominal = self.nominal_starts(e, &c.block, &c.params);
-        if let Some((values, _)) = &c.from_nominal {
-            from_nominal.insert(0, self.on_nominal(values.clone()));
-        }
+        let from_nominal = self.nominal_starts(e, &c.block, &c.params);
         let nominal = best_start(&obj, &params, &own, &from_nominal).unwrap_or(own.clone());
         // The start that fits better gets the global fit, the other a local one.
         let mut starts = [own, nominal];
@@ -826,7 +822,7 @@ fn candidate(
         diagram,
         comparison: st.comparison,
         values,
-        from_nominal: None,
+        nominal_gain: None,
     };
     c.bic_gain = gain(chi2_calibrated, &c, n);
     c
@@ -847,10 +843,7 @@ fn leaders(candidates: &[Candidate], k: usize) -> Vec<usize> {
 
 /// The first `k` candidates with a positive gain from either screen, the best first.
 fn promising(candidates: &[Candidate], k: usize) -> Vec<usize> {
-    let promise = |c: &Candidate| match &c.from_nominal {
-        Some((_, g)) => g.max(c.bic_gain),
-        None => c.bic_gain,
-    };
+    let promise = |c: &Candidate| c.nominal_gain.map_or(c.bic_gain, |g| g.max(c.bic_gain));
     let mut lead: Vec<usize> = (0..candidates.len())
         .filter(|&i| promise(&candidates[i]) > 0.0)
         .collect();
