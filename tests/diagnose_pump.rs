@@ -142,6 +142,16 @@ fn a_drive_current_limit_is_found_under_load() {
     );
 }
 
+#[test]
+fn a_soft_hose_on_line_a_is_found_on_its_own_node() {
+    // Line A's 39 mL softened to 0.17 GPa by a 0.2 GPa wall: the load pressure builds
+    // some 30 ms later at full load.
+    let beta_h = 2e8;
+    let d = diagnosed(&with_effect("hose_compliance", "node_a", beta_h));
+    assert_eq!(d.candidates[0].block, "node_a", "{}", d.summary);
+    assert_found(&d, "hose_compliance", "node_a_beta_h", beta_h, 0.1 * beta_h);
+}
+
 /// Where the displacement is calibrated too, only its product with the speed reading
 /// sets the flow, and the calibration absorbs the scale into the displacement. Screened
 /// on the calibration, the scale then gains nothing; screened on the nominal model it
