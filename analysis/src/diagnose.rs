@@ -14,7 +14,9 @@
 //! real data with unmodelled physics), minus ln N per added parameter (BIC).
 
 use crate::experiment::Experiment;
-use crate::fit::{best_start, fit_global, fit_model, FitOptions, FitParam, FitResult, Objective};
+use crate::fit::{
+    best_start, fit_global, fit_model, model_start, FitOptions, FitParam, FitResult, Objective,
+};
 use crate::metrics::{channel_noise, noise_map, ChannelNoise, Comparison};
 use indexmap::IndexMap;
 use rayon::prelude::*;
@@ -339,7 +341,10 @@ impl<'a> Diagnoser<'a> {
                     let obj = self.obj.on_model(&m);
                     fit_model(&obj, &screen_opts, &effect_starts(e, b), Some(&names)).ok()
                 });
-                let nominal = self.screen_nominal(e, b, prepared.baseline.chi2.0, &screen_opts);
+                // A candidate whose screen failed is dropped: no nominal screen for it.
+                let nominal = fitted.as_ref().and_then(|_| {
+                    self.screen_nominal(e, b, prepared.baseline.chi2.0, &screen_opts)
+                });
                 if let Some(f) = &nominal {
                     (self.progress)(&format!(
                         "  {} on {b}, on the nominal model: chi2/N {:.3}",
@@ -380,11 +385,9 @@ impl<'a> Diagnoser<'a> {
         let m = self.model_of(&e.apply(&self.obj.model.diagram, block).ok()?);
         let obj = self.obj.on_model(&m);
         let names = e.param_names(block);
-        let params = crate::fit::uncertain_params(&m, Some(&names)).ok()?;
-        let scope = m.parameters(&obj.base).ok()?;
-        let own: Vec<f64> = params.iter().map(|p| scope[&p.name]).collect();
-        let start = best_start(&obj, &params, &own, &nominal_screen_starts(e, block))?;
-        if obj.chi2_at(&params, &start)? >= chi2_nominal {
+        let starts = nominal_screen_starts(e, block);
+        let (params, start, chi2) = model_start(&obj, &starts, Some(&names)).ok()?;
+        if chi2? >= chi2_nominal {
             return None;
         }
         let res = crate::fit::fit(&obj, &params, &start, opts, &|_, _| {}).ok()?;

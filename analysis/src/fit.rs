@@ -376,12 +376,26 @@ pub fn fit_model(
     starts: &[Scope],
     only: Option<&[String]>,
 ) -> Result<(FitResult, Vec<FitParam>)> {
+    let (params, start, _) = model_start(obj, starts, only)?;
+    let res = fit_global(obj, &params, &start, opts, &|_, _| {})?;
+    Ok((res, params))
+}
+
+/// The model's uncertain parameters (all with bounds, or only `only`) and the values to
+/// fit them from: the best of `starts` over the model's own values, with its chi-square,
+/// or the model's own values (and no chi-square) when no start simulates.
+pub fn model_start(
+    obj: &Objective,
+    starts: &[Scope],
+    only: Option<&[String]>,
+) -> Result<(Vec<FitParam>, Vec<f64>, Option<f64>)> {
     let params = uncertain_params(obj.model, only)?;
     let scope = obj.model.parameters(&obj.base)?;
     let own: Vec<f64> = params.iter().map(|p| scope[&p.name]).collect();
-    let start = best_start(obj, &params, &own, starts).unwrap_or(own);
-    let res = fit_global(obj, &params, &start, opts, &|_, _| {})?;
-    Ok((res, params))
+    Ok(match best_start_scored(obj, &params, &own, starts) {
+        Some((start, chi2)) => (params, start, Some(chi2)),
+        None => (params, own, None),
+    })
 }
 
 /// The best of `starts` (each overriding some of `own`), by chi-square; None when none
@@ -392,6 +406,16 @@ pub fn best_start(
     own: &[f64],
     starts: &[Scope],
 ) -> Option<Vec<f64>> {
+    best_start_scored(obj, params, own, starts).map(|(start, _)| start)
+}
+
+/// [`best_start`] with its chi-square.
+fn best_start_scored(
+    obj: &Objective,
+    params: &[FitParam],
+    own: &[f64],
+    starts: &[Scope],
+) -> Option<(Vec<f64>, f64)> {
     let sets: Vec<Vec<f64>> = starts
         .iter()
         .map(|s| {
@@ -403,12 +427,12 @@ pub fn best_start(
         })
         .collect();
     let scores = obj.residuals_many(params, &sets);
-    let (best, _) = scores
+    let (best, score) = scores
         .iter()
         .enumerate()
         .filter_map(|(i, r)| r.as_ref().map(|r| (i, chi2(r))))
         .min_by(|a, b| a.1.total_cmp(&b.1))?;
-    Some(sets[best].clone())
+    Some((sets[best].clone(), score))
 }
 
 /// A restart of [`fit_global`] must bring chi-square below this fraction of the local

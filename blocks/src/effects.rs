@@ -337,19 +337,25 @@ fn valve_restriction(d: &mut Diagram, b: &str, n: &[String]) -> Result<(), Strin
 fn hose_compliance(d: &mut Diagram, b: &str, n: &[String]) -> Result<(), String> {
     let beta = match d.blocks[b].params.get("beta") {
         None => return Err(format!("'{b}' draws no bulk modulus to soften")),
-        Some(ParamValue::Number(x)) => format!("{x:e}"),
-        Some(ParamValue::Text(t)) => t.clone(),
-        Some(_) => return Err(format!("'{b}.beta' is not a number or an expression")),
+        Some(v) => {
+            expression(v).ok_or_else(|| format!("'{b}.beta' is not a number or an expression"))?
+        }
     };
-    let softened = format!("1 / (1 / ({beta}) + 1 / {})", n[0]);
+    let softened = format!("1 / (1 / {beta} + 1 / {})", n[0]);
     set(d, b, &[("beta", ParamValue::Text(softened))])
 }
 
 /// The expression `value` times the parameter `factor`; None for a list or a table.
 fn times(value: &ParamValue, factor: &str) -> Option<String> {
+    expression(value).map(|e| format!("{e} * {factor}"))
+}
+
+/// A number or an expression as one term of a larger expression (an expression in
+/// brackets); None for a list or a table.
+fn expression(value: &ParamValue) -> Option<String> {
     match value {
-        ParamValue::Number(x) => Some(format!("{x:e} * {factor}")),
-        ParamValue::Text(t) => Some(format!("({t}) * {factor}")),
+        ParamValue::Number(x) => Some(format!("{x:e}")),
+        ParamValue::Text(t) => Some(format!("({t})")),
         _ => None,
     }
 }
