@@ -1,6 +1,6 @@
 //! Motors.
 
-use servoscope_engine::{Block, BlockSpec, Built, Io, ParamResult, Params, Quantity};
+use servoscope_engine::{Block, BlockSpec, Built, Io, ParamError, ParamResult, Params, Quantity};
 
 /// Permanent-magnet brushed DC motor (Ivliev et al., stock Simscape DC motor; also the
 /// equivalent-DC model of a BLDC, Hussain §2.10):
@@ -92,6 +92,12 @@ pub fn build_dc_motor(p: &Params) -> ParamResult<Built> {
         "s",
         "time constant of the current-limit loop",
     )?;
+    if i_max == f64::MAX && p.has("tau_i") {
+        return Err(ParamError::new(
+            "tau_i",
+            "sets the current limit's loop, and there is no limit without i_max",
+        ));
+    }
     let limit = (i_max < f64::MAX).then_some(CurrentLimit { i_max, tau_i });
     Ok(Built::new(
         BlockSpec::new()
@@ -241,6 +247,11 @@ mod tests {
         let out = h.run(0.2, 1e-6, &|_| vec![5.0, 0.0]);
         let i_end = out.last().unwrap().1[1];
         assert!((i_end - 5.0 / r).abs() < 1e-3 * 5.0 / r, "i {i_end}");
+        // A loop time constant without a limit would be ignored: refused.
+        let err = testkit::build(&kind, &[("tau_i", ParamValue::Number(tau_i))])
+            .err()
+            .expect("tau_i without i_max is refused");
+        assert!(err.to_string().contains("no limit without i_max"), "{err}");
     }
 
     #[test]

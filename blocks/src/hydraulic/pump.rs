@@ -1,6 +1,8 @@
 //! Displacement machines: fixed and variable pumps and motors.
 
-use servoscope_engine::{Block, BlockKind, BlockSpec, Built, Io, ParamResult, Params, Quantity};
+use servoscope_engine::{
+    Block, BlockKind, BlockSpec, Built, Io, ParamError, ParamResult, Params, Quantity,
+};
 
 /// The losses and displacement shared by pumps and motors (Hussain thesis; docs/effects.md
 /// `pump_leakage`, Ivliev et al.; Hopsan HydraulicFixedDisplacementPump,
@@ -38,6 +40,17 @@ impl Machine {
 }
 
 fn read_machine(p: &Params) -> ParamResult<Machine> {
+    let m = read_machine_values(p)?;
+    if m.k_l == 0.0 && p.has("p_l") {
+        return Err(ParamError::new(
+            "p_l",
+            "grows the leakage k_l with pressure, and k_l is 0",
+        ));
+    }
+    Ok(m)
+}
+
+fn read_machine_values(p: &Params) -> ParamResult<Machine> {
     Ok(Machine {
         d: p.positive(
             "d",
@@ -245,6 +258,11 @@ mod tests {
         // Reversed pressure, reversed leakage, same size.
         let y = h.outputs(&[0.0, 2e7, 0.0]);
         assert!((y[0] - 2.0 * 1e-12 * 2e7).abs() < 1e-18, "{}", y[0]);
+        // Growth of a leakage that is not there would be ignored: refused.
+        let err = tk_build(&PUMP, &[("p_l", 2e7.into())])
+            .err()
+            .expect("p_l without k_l is refused");
+        assert!(err.to_string().contains("k_l is 0"), "{err}");
     }
 
     #[test]
