@@ -100,6 +100,7 @@ fn a_thicker_rod_is_found_and_sized() {
 }
 
 #[test]
+#[cfg_attr(not(feature = "acceptance"), ignore = "the acceptance suite")]
 fn a_speed_sensor_reading_high_is_found_where_the_displacement_is_known() {
     // The firmware's 16.65 against 14.65 rpm per count and ms, on a pump whose
     // displacement is known: otherwise only their product sets the flow.
@@ -118,6 +119,7 @@ fn a_speed_sensor_reading_high_is_found_where_the_displacement_is_known() {
 }
 
 #[test]
+#[cfg_attr(not(feature = "acceptance"), ignore = "the acceptance suite")]
 fn a_make_up_valve_narrower_than_drawn_is_found_on_its_own_line() {
     // V3 feeds line B from the accumulator while the rod extends: 0.2 mm^2 open, where
     // the model draws an ideal 100 mm^2 switch shared with V2.
@@ -129,6 +131,7 @@ fn a_make_up_valve_narrower_than_drawn_is_found_on_its_own_line() {
 }
 
 #[test]
+#[cfg_attr(not(feature = "acceptance"), ignore = "the acceptance suite")]
 fn a_drive_current_limit_is_found_under_load() {
     // The model draws 43 A at 8000 N; a drive that allows 30 A slows the rod under load.
     let i_max = 30.0;
@@ -143,6 +146,7 @@ fn a_drive_current_limit_is_found_under_load() {
 }
 
 #[test]
+#[cfg_attr(not(feature = "acceptance"), ignore = "the acceptance suite")]
 fn a_soft_hose_on_line_a_is_found_on_its_own_node() {
     // Line A's 39 mL softened to 0.17 GPa by a 0.2 GPa wall: the load pressure builds
     // some 30 ms later at full load.
@@ -158,6 +162,7 @@ fn a_soft_hose_on_line_a_is_found_on_its_own_node() {
 /// does, so refinement fits it. Either "none" or the scale itself (in a valley with the
 /// displacement) is right; another effect is not.
 #[test]
+#[cfg_attr(not(feature = "acceptance"), ignore = "the acceptance suite")]
 fn a_speed_sensor_scale_with_the_displacement_calibrated_names_no_other_effect() {
     let k_s = 16.65 / 14.65;
     let d = diagnosed(&with_effect("speed_sensor_scale", "speed_sensor", k_s));

@@ -108,6 +108,7 @@ fn p1_calibration_says_none() {
 }
 
 #[test]
+#[cfg_attr(not(feature = "acceptance"), ignore = "the acceptance suite")]
 fn p2_laminar_then_none() {
     two_passes("p2_laminar", "laminar_orifice");
 }
@@ -124,11 +125,13 @@ fn p4_leakage_then_none() {
 }
 
 #[test]
+#[cfg_attr(not(feature = "acceptance"), ignore = "the acceptance suite")]
 fn p5_overlap_then_none() {
     two_passes("p5_overlap", "spool_overlap");
 }
 
 #[test]
+#[cfg_attr(not(feature = "acceptance"), ignore = "the acceptance suite")]
 fn p6_sensor_lag_then_none() {
     two_passes("p6_sensor_lag", "sensor_lag");
 }
@@ -202,6 +205,7 @@ fn bulk_modulus_and_mass_off_in_the_same_ratio() {
 }
 
 #[test]
+#[cfg_attr(not(feature = "acceptance"), ignore = "the acceptance suite")]
 fn all_five_uncertain_parameters_off() {
     no_effect_case(
         &[
@@ -335,11 +339,13 @@ fn servo_case(hidden: Option<Hidden>, expected: &str) {
 }
 
 #[test]
+#[cfg_attr(not(feature = "acceptance"), ignore = "the acceptance suite")]
 fn position_servo_without_an_effect_says_none() {
     servo_case(None, "none");
 }
 
 #[test]
+#[cfg_attr(not(feature = "acceptance"), ignore = "the acceptance suite")]
 fn position_servo_sensor_lag_is_found_though_calibration_can_absorb_it() {
     let hidden = Hidden {
         effect: "sensor_lag",
@@ -350,6 +356,7 @@ fn position_servo_sensor_lag_is_found_though_calibration_can_absorb_it() {
 }
 
 #[test]
+#[cfg_attr(not(feature = "acceptance"), ignore = "the acceptance suite")]
 fn position_servo_leakage_is_found() {
     let hidden = Hidden {
         effect: "piston_leakage",
@@ -360,6 +367,7 @@ fn position_servo_leakage_is_found() {
 }
 
 #[test]
+#[cfg_attr(not(feature = "acceptance"), ignore = "the acceptance suite")]
 fn position_servo_friction_is_found() {
     let hidden = Hidden {
         effect: "stribeck_friction",
@@ -435,6 +443,7 @@ fn eha_sensor_lag_is_found() {
 }
 
 #[test]
+#[cfg_attr(not(feature = "acceptance"), ignore = "the acceptance suite")]
 fn eha_leakage_is_found() {
     let hidden = Hidden {
         effect: "piston_leakage",
@@ -445,6 +454,7 @@ fn eha_leakage_is_found() {
 }
 
 #[test]
+#[cfg_attr(not(feature = "acceptance"), ignore = "the acceptance suite")]
 fn eha_friction_is_found() {
     let hidden = Hidden {
         effect: "stribeck_friction",
