@@ -39,7 +39,11 @@ fn diagnosed(exps: &[Experiment]) -> Diagnosis {
 }
 
 fn diagnosed_with(m: Model, exps: &[Experiment]) -> Diagnosis {
-    let catalog: Vec<_> = OFFERED.iter().map(|id| effect(id).unwrap()).collect();
+    diagnosed_offering(m, exps, &OFFERED)
+}
+
+fn diagnosed_offering(m: Model, exps: &[Experiment], offered: &[&str]) -> Diagnosis {
+    let catalog: Vec<_> = offered.iter().map(|id| effect(id).unwrap()).collect();
     let opts = DiagnoseOptions {
         refine: 1,
         cross_validate: 1,
@@ -156,6 +160,20 @@ fn a_soft_hose_on_line_a_is_found_on_its_own_node() {
     assert_found(&d, "hose_compliance", "node_a_beta_h", beta_h, 0.1 * beta_h);
 }
 
+#[test]
+#[ignore = "found on v3, decisively, but sized 20.5 ms against 40 ms with a sigma of 10 us"]
+fn a_late_make_up_valve_is_told_from_a_narrow_one() {
+    // V3 opens 40 ms after its command: line B waits for make-up flow at every start of
+    // extension, as a narrow V3 would make it wait all through. Both are offered.
+    let t_sw = 0.04;
+    let exps = with_effect("valve_switching_delay", "v3", t_sw);
+    let mut offered = OFFERED.to_vec();
+    offered.push("valve_switching_delay");
+    let d = diagnosed_offering(model(), &exps, &offered);
+    assert_eq!(d.candidates[0].block, "v3", "{}", d.summary);
+    assert_found(&d, "valve_switching_delay", "v3_T_sw", t_sw, 0.1 * t_sw);
+}
+
 /// Where the displacement is calibrated too, only its product with the speed reading
 /// sets the flow, and the calibration absorbs the scale into the displacement. Screened
 /// on the calibration, the scale then gains nothing; screened on the nominal model it
@@ -180,3 +198,4 @@ fn the_models_own_records_miss_nothing() {
     assert_eq!(d.verdict, "none", "{}", d.summary);
     assert!(d.unexplained.is_empty(), "{:?}", d.unexplained);
 }
+
