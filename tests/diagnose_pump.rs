@@ -198,4 +198,3 @@ fn the_models_own_records_miss_nothing() {
     assert_eq!(d.verdict, "none", "{}", d.summary);
     assert!(d.unexplained.is_empty(), "{:?}", d.unexplained);
 }
-
