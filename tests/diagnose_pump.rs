@@ -39,13 +39,14 @@ fn diagnosed(exps: &[Experiment]) -> Diagnosis {
 }
 
 fn diagnosed_with(m: Model, exps: &[Experiment]) -> Diagnosis {
-    diagnosed_offering(m, exps, &OFFERED)
+    diagnosed_offering(m, exps, &OFFERED, 1)
 }
 
-fn diagnosed_offering(m: Model, exps: &[Experiment], offered: &[&str]) -> Diagnosis {
+/// Diagnosed with `offered`, refining the `refine` leading candidates (the CLI refines 4).
+fn diagnosed_offering(m: Model, exps: &[Experiment], offered: &[&str], refine: usize) -> Diagnosis {
     let catalog: Vec<_> = offered.iter().map(|id| effect(id).unwrap()).collect();
     let opts = DiagnoseOptions {
-        refine: 1,
+        refine,
         cross_validate: 1,
         ..DiagnoseOptions::default()
     };
@@ -160,6 +161,21 @@ fn a_soft_hose_on_line_a_is_found_on_its_own_node() {
     assert_found(&d, "hose_compliance", "node_a_beta_h", beta_h, 0.1 * beta_h);
 }
 
+/// Screened on the calibration, the leakage comes third, and with one refinement the
+/// narrow V2 is named (margin 1917); the CLI's four refine it too, and it wins.
+#[test]
+#[ignore = "named with the CLI's four refinements, but sized 4.37e-13 against 5e-13 (sigma 1.6e-16)"]
+fn a_worn_pump_leaking_beyond_its_datasheet_is_found() {
+    // The model takes the datasheet's leakage (eta_v 0.92 at 250 bar) as known; the worn
+    // pump leaks four times as much, 5e-13 m^3/(s Pa): 0.75 L/min at 250 bar.
+    let k_l = 5e-13;
+    let exps = with_effect("pump_leakage", "pump", k_l);
+    let mut datasheet = model();
+    datasheet.diagram.parameters["K_L"].bounds = None;
+    let d = diagnosed_offering(datasheet, &exps, &OFFERED, 4);
+    assert_found(&d, "pump_leakage", "pump_K_L", k_l, 0.1 * k_l);
+}
+
 #[test]
 #[ignore = "found on v3, decisively, but sized 20.5 ms against 40 ms with a sigma of 10 us"]
 fn a_late_make_up_valve_is_told_from_a_narrow_one() {
@@ -169,7 +185,7 @@ fn a_late_make_up_valve_is_told_from_a_narrow_one() {
     let exps = with_effect("valve_switching_delay", "v3", t_sw);
     let mut offered = OFFERED.to_vec();
     offered.push("valve_switching_delay");
-    let d = diagnosed_offering(model(), &exps, &offered);
+    let d = diagnosed_offering(model(), &exps, &offered, 1);
     assert_eq!(d.candidates[0].block, "v3", "{}", d.summary);
     assert_found(&d, "valve_switching_delay", "v3_T_sw", t_sw, 0.1 * t_sw);
 }
