@@ -79,6 +79,7 @@ fn assert_found(d: &Diagnosis, id: &str, param: &str, truth: f64, tolerance: f64
     assert!(best.significant, "{}: {}", best.effect, best.evidence);
     assert_eq!(d.verdict, id, "{}", d.summary);
     let (value, sigma) = best.params[param];
+    eprintln!("{param} = {value:.4e} +- {sigma:.2e}, truth {truth:.4e}");
     assert!(
         (value - truth).abs() < tolerance,
         "{param} = {value} +- {sigma}, truth {truth}: {}",
@@ -164,7 +165,7 @@ fn a_soft_hose_on_line_a_is_found_on_its_own_node() {
 /// Screened on the calibration, the leakage comes third, and with one refinement the
 /// narrow V2 is named (margin 1917); the CLI's four refine it too, and it wins.
 #[test]
-#[ignore = "named with the CLI's four refinements, but sized 4.37e-13 against 5e-13 (sigma 1.6e-16)"]
+#[cfg_attr(not(feature = "acceptance"), ignore = "the acceptance suite")]
 fn a_worn_pump_leaking_beyond_its_datasheet_is_found() {
     // The model takes the datasheet's leakage (eta_v 0.92 at 250 bar) as known; the worn
     // pump leaks four times as much, 5e-13 m^3/(s Pa): 0.75 L/min at 250 bar.
@@ -176,8 +177,10 @@ fn a_worn_pump_leaking_beyond_its_datasheet_is_found() {
     assert_found(&d, "pump_leakage", "pump_K_L", k_l, 0.1 * k_l);
 }
 
+/// The delay's chi-square ripples at the controller's 1 ms steps: the refit from the
+/// catalogued 20 ms start stops at 20.5 ms, and the delay's profile finds 40 ms.
 #[test]
-#[ignore = "found on v3, decisively, but sized 20.5 ms against 40 ms with a sigma of 10 us"]
+#[cfg_attr(not(feature = "acceptance"), ignore = "the acceptance suite")]
 fn a_late_make_up_valve_is_told_from_a_narrow_one() {
     // V3 opens 40 ms after its command: line B waits for make-up flow at every start of
     // extension, as a narrow V3 would make it wait all through. Both are offered.

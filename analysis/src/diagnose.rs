@@ -32,6 +32,7 @@ use std::ops::Range;
 mod judge;
 mod noise_floor;
 mod plan;
+mod profile;
 mod unexplained;
 
 pub use judge::{Tests, Verdict};
@@ -590,6 +591,7 @@ impl<'a> Diagnoser<'a> {
             .into_iter()
             .min_by(|a, b| a.chi2_after.total_cmp(&b.chi2_after))?;
         let names = e.param_names(&c.block);
+        let best = self.restarted_from_profile(&obj, &params, &names, best, &local);
         Some(candidate(
             e,
             &c.block,
@@ -600,6 +602,36 @@ impl<'a> Diagnoser<'a> {
             chi2_cal,
             n,
         ))
+    }
+
+    /// A one-parameter effect's refit, restarted from the best point of its parameter's
+    /// profile where that point beats the refit by more than the dispersion.
+    fn restarted_from_profile(
+        &self,
+        obj: &Objective,
+        params: &[FitParam],
+        names: &[String],
+        fit: FitResult,
+        opts: &FitOptions,
+    ) -> FitResult {
+        let [name] = names else { return fit };
+        let Some(j) = params.iter().position(|p| &p.name == name) else {
+            return fit;
+        };
+        let Some((start, chi2)) = profile::best_on_profile(obj, params, &fit.values, j) else {
+            return fit;
+        };
+        if chi2 >= fit.chi2_after - dispersion(fit.chi2_after, fit.n_residuals) {
+            return fit;
+        }
+        (self.progress)(&format!(
+            "  {name}'s profile beats its refit at {:.4e}: refitting from there",
+            start[j]
+        ));
+        match fit_global(obj, params, &start, opts, &|_, _| {}) {
+            Ok(again) if again.chi2_after < fit.chi2_after => again,
+            _ => fit,
+        }
     }
 
     /// Starts on the nominal parameters: the screened effect values and

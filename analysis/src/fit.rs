@@ -410,7 +410,7 @@ pub fn best_start(
 }
 
 /// [`best_start`] with its chi-square.
-fn best_start_scored(
+pub fn best_start_scored(
     obj: &Objective,
     params: &[FitParam],
     own: &[f64],
