@@ -162,8 +162,9 @@ fn a_soft_hose_on_line_a_is_found_on_its_own_node() {
     assert_found(&d, "hose_compliance", "node_a_beta_h", beta_h, 0.1 * beta_h);
 }
 
-/// Screened on the calibration, the leakage comes third, and with one refinement the
-/// narrow V2 is named (margin 1917); the CLI's four refine it too, and it wins.
+/// Refined four times, as the CLI does. Screened on the calibration, the leakage came
+/// third while x was compared rounded, and one refinement named a narrow V2 (margin
+/// 1917); compared before rounding, it screens first.
 #[test]
 #[cfg_attr(not(feature = "acceptance"), ignore = "the acceptance suite")]
 fn a_worn_pump_leaking_beyond_its_datasheet_is_found() {
@@ -178,7 +179,8 @@ fn a_worn_pump_leaking_beyond_its_datasheet_is_found() {
 }
 
 /// The delay's chi-square ripples at the controller's 1 ms steps: the refit from the
-/// catalogued 20 ms start stops at 20.5 ms, and the delay's profile finds 40 ms.
+/// catalogued 20 ms start stopped at 20.5 ms, and the delay's profile finds a point
+/// near 40 ms (37.5 ms, docs/diagnosis.md).
 #[test]
 #[cfg_attr(not(feature = "acceptance"), ignore = "the acceptance suite")]
 fn a_late_make_up_valve_is_told_from_a_narrow_one() {

@@ -4,13 +4,14 @@ use crate::io::csv::{read_table, ColumnMap, ReadOptions, Table};
 use indexmap::IndexMap;
 use serde::{Deserialize, Serialize};
 use servoscope_engine::compiled::Compiled;
-use servoscope_engine::diagram::Simulation;
+use servoscope_engine::diagram::{Diagram, Simulation};
 use servoscope_engine::error::{Error, Result};
 use servoscope_engine::expr::Scope;
 use servoscope_engine::model::Model;
 use servoscope_engine::registry::Registry;
 use servoscope_engine::simulate::{simulate, Inputs, RunSpec, Series};
 use servoscope_engine::trace::Trace;
+use servoscope_engine::Params;
 use std::fmt;
 use std::path::Path;
 
@@ -274,7 +275,8 @@ pub fn inputs_from_table(model: &Compiled, table: &Table) -> Inputs {
 }
 
 /// Simulates `exp` on `model` (parameters: `overrides`, then the experiment's own),
-/// with outputs at the data's time stamps.
+/// with outputs at the data's time stamps, for comparison with its data: a rounding
+/// sensor's outport gives the reading before rounding ([`readings_before_rounding`]).
 pub fn run_experiment(
     model: &Model,
     registry: &Registry,
@@ -286,8 +288,48 @@ pub fn run_experiment(
     for (k, v) in &exp.overrides {
         scope.insert(k.clone(), *v);
     }
-    let mut compiled = model.compile(registry, &scope)?;
+    let mut compiled = match readings_before_rounding(model, &scope)? {
+        Some(unrounded) => unrounded.compile(registry, &scope)?,
+        None => model.compile(registry, &scope)?,
+    };
     run_compiled(&mut compiled, &exp.table, sim, &[], &mut |_| true)
+}
+
+/// The resolution of the sensor the outport `channel` reads (0: none), when it comes
+/// straight from a `sensor` block; `scope` holds the model's parameters in SI.
+pub fn sensor_quantum(d: &Diagram, scope: &Scope, channel: &str) -> Option<f64> {
+    let out = d.outports.iter().find(|o| o.name == channel)?;
+    let (block, _) = Diagram::split_port(&out.from);
+    let def = d.blocks.get(block)?;
+    if def.kind != "sensor" {
+        return None;
+    }
+    Params::new(&def.params, scope)
+        .number("quantum", 0.0, "", "")
+        .ok()
+}
+
+/// `model` with every outport that reads a rounding sensor moved to the sensor's
+/// reading before rounding (None when no outport does). Data are compared with that
+/// reading: their own rounding is noise of quantum/sqrt(12), which is `noise_level`'s
+/// floor, and rounding the model's too would make the misfit a step function of the
+/// parameters, its finite-difference curvature a count of flipped samples.
+fn readings_before_rounding(model: &Model, overrides: &Scope) -> Result<Option<Model>> {
+    let scope = model.parameters(overrides)?;
+    let d = &model.diagram;
+    let mut unrounded: Option<Diagram> = None;
+    for (k, out) in d.outports.iter().enumerate() {
+        let (block, port) = Diagram::split_port(&out.from);
+        let rounds = sensor_quantum(d, &scope, &out.name).is_some_and(|q| q > 0.0);
+        if rounds && port == Some("y") {
+            let copy = unrounded.get_or_insert_with(|| d.clone());
+            copy.outports[k].from = format!("{block}.reading");
+        }
+    }
+    Ok(unrounded.map(|diagram| Model {
+        diagram,
+        source: model.source.clone(),
+    }))
 }
 
 /// Simulates `model` with `overrides` (SI) as `servoscope run` does: over `exp`'s data
@@ -461,5 +503,37 @@ mod tests {
         assert!(!wildcard_match("L1_*", "L4_P1"));
         assert!(!wildcard_match("L1", "L1_P1"));
         assert!(wildcard_match("*", ""));
+    }
+
+    /// An encoder with a 0.25 m count: the record holds counts, the comparison the
+    /// reading before rounding.
+    #[test]
+    fn data_are_compared_with_a_rounding_sensors_reading_before_rounding() {
+        let model = Model::from_text(
+            r#"Model(
+                parameters: {"q": (value: 0.25, unit: "m", doc: "count")},
+                inports: [(name: "u", quantity: position)],
+                outports: [(name: "y", from: "enc.y")],
+                blocks: {"enc": (kind: "sensor", params: {"quantity": "position", "quantum": "q"})},
+                wires: [(from: "u", to: ["enc.x"])],
+            )"#,
+            "encoder.ron",
+        )
+        .unwrap();
+        let reg = servoscope_blocks::registry();
+        let sim = model.diagram.simulation.clone();
+        let u = vec![0.0, 0.1, 0.3, 0.6];
+        let time = vec![0.0, 0.1, 0.2, 0.3];
+        let table = Table::from_si("u.csv", time, [("u".to_string(), u.clone())].into());
+        let record =
+            crate::synth::synthesize(&model, &reg, &Scope::new(), &table, &[("y", 0.0)], 1, &sim)
+                .unwrap();
+        assert_eq!(record.table.column("y").unwrap(), [0.0, 0.0, 0.25, 0.5]);
+        let tr = run_experiment(&model, &reg, &Scope::new(), &record, &sim).unwrap();
+        assert_eq!(tr.channel("y").unwrap(), u);
+        let unquantised: Scope = [("q".to_string(), 0.0)].into_iter().collect();
+        assert!(readings_before_rounding(&model, &unquantised)
+            .unwrap()
+            .is_none());
     }
 }

@@ -2,10 +2,9 @@
 //! model's sensor for that channel.
 
 use super::{Check, Finding};
-use crate::experiment::Experiment;
+use crate::experiment::{sensor_quantum, Experiment};
 use servoscope_engine::diagram::Diagram;
 use servoscope_engine::expr::Scope;
-use servoscope_engine::Params;
 
 /// Nearly all changes of a quantised signal are whole multiples of its quantum.
 const WHOLE: f64 = 0.98;
@@ -38,20 +37,6 @@ pub fn quantum(values: &[f64]) -> Option<f64> {
         })
         .count();
     (whole as f64 >= WHOLE * changes.len() as f64).then_some(q)
-}
-
-/// The resolution of the sensor the outport `channel` reads (0: none), when it comes
-/// straight from a `sensor` block.
-fn sensor_quantum(d: &Diagram, scope: &Scope, channel: &str) -> Option<f64> {
-    let out = d.outports.iter().find(|o| o.name == channel)?;
-    let (block, _) = Diagram::split_port(&out.from);
-    let def = d.blocks.get(block)?;
-    if def.kind != "sensor" {
-        return None;
-    }
-    Params::new(&def.params, scope)
-        .number("quantum", 0.0, "", "")
-        .ok()
 }
 
 /// One finding per measured outport: its quantum in every experiment against the model's.

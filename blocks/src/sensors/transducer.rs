@@ -10,6 +10,7 @@ use servoscope_engine::{Block, BlockSpec, Built, Io, ParamResult, Params};
 /// tau dx_m/dt = x - x_m,  x_m(0)=0 (tau > 0: docs/effects.md sensor_lag, lagged)
 /// v   = gain x_m + offset + noise * n_k,   k = floor(t * noise_rate)
 /// y   = quantum * round(v / quantum)      (quantum > 0; e.g. 2.5e-5 m per encoder count)
+/// reading = v                             (quantum > 0 only: the value before rounding)
 /// ```
 ///
 /// `n_k` is a standard normal number that depends only on `seed` and the sample index
@@ -36,6 +37,7 @@ impl Block for Sensor {
             v += self.noise * gaussian_at(self.seed, k);
         }
         if self.quantum > 0.0 {
+            y[1] = v;
             v = self.quantum * (v / self.quantum).round();
         }
         y[0] = v;
@@ -66,8 +68,12 @@ pub fn build(p: &Params) -> ParamResult<Built> {
     } else {
         BlockSpec::new().input("x", q, "true value")
     };
+    let mut spec = spec.output("y", q, "measured value");
+    if quantum > 0.0 {
+        spec = spec.output("reading", q, "measured value before rounding");
+    }
     Ok(Built::new(
-        spec.output("y", q, "measured value"),
+        spec,
         Sensor {
             gain,
             offset,
@@ -124,6 +130,7 @@ mod tests {
     fn encoder_quantisation_and_seeded_noise() {
         let b = testkit::build(&kind(), &[("quantum", n(2.5e-5))]).unwrap();
         let h = Harness::new(b);
+        assert_eq!(h.outputs(&[1.0e-4 + 1.2e-5])[1], 1.0e-4 + 1.2e-5);
         assert!((h.outputs(&[1.0e-4 + 1.2e-5])[0] - 1.0e-4).abs() < 1e-15);
         assert!((h.outputs(&[1.0e-4 + 1.3e-5])[0] - 1.25e-4).abs() < 1e-15);
         assert!((h.outputs(&[-3.8e-5])[0] + 5.0e-5).abs() < 1e-15);
