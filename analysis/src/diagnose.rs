@@ -566,8 +566,10 @@ impl<'a> Diagnoser<'a> {
         let obj = self.obj.on_model(&m);
         let params = crate::fit::uncertain_params(&m, None).ok()?;
         let own: Vec<f64> = params.iter().map(|p| c.values[&p.name]).collect();
+        let names = e.param_names(&c.block);
         let from_nominal = self.nominal_starts(e, &c.block, &c.params);
         let nominal = best_start(&obj, &params, &own, &from_nominal).unwrap_or(own.clone());
+        let nominal = best_on_own_profile(&obj, &params, &names, nominal);
         // The start that fits better gets the global fit, the other a local one.
         let mut starts = [own, nominal];
         let scores: Vec<f64> = starts
@@ -590,8 +592,8 @@ impl<'a> Diagnoser<'a> {
         let best = fits
             .into_iter()
             .min_by(|a, b| a.chi2_after.total_cmp(&b.chi2_after))?;
-        let names = e.param_names(&c.block);
-        let best = self.restarted_from_profile(&obj, &params, &names, best, &local);
+        let mut best = self.restarted_from_profile(&obj, &params, &names, best, &local);
+        widen_to_profiles(&obj, &params, &names, &mut best);
         Some(candidate(
             e,
             &c.block,
@@ -757,6 +759,41 @@ impl<'a> Diagnoser<'a> {
                 .ok_or_else(|| Error::Usage("held-out simulation failed".into()))?;
         }
         Ok(total)
+    }
+}
+
+/// A one-parameter effect's start `values`, moved to the best point of its parameter's
+/// profile over the whole range where that point fits better: a screen of a few points
+/// over a rugged chi-square lands in a basin beside the right one.
+fn best_on_own_profile(
+    obj: &Objective,
+    params: &[FitParam],
+    names: &[String],
+    values: Vec<f64>,
+) -> Vec<f64> {
+    let [name] = names else { return values };
+    let Some(j) = params.iter().position(|p| &p.name == name) else {
+        return values;
+    };
+    let own = obj.chi2_at(params, &values).unwrap_or(f64::INFINITY);
+    match profile::best_on_profile(obj, params, &values, j) {
+        Some((better, chi2)) if chi2 < own => better,
+        _ => values,
+    }
+}
+
+/// Each effect parameter's uncertainty widened to its profile's interval where that is
+/// wider: on a rugged chi-square the curvature of one basin understates it.
+fn widen_to_profiles(obj: &Objective, params: &[FitParam], names: &[String], fit: &mut FitResult) {
+    let s2 = dispersion(fit.chi2_after, fit.n_residuals);
+    for (j, p) in params.iter().enumerate() {
+        if !names.contains(&p.name) || !fit.std[j].is_finite() {
+            continue;
+        }
+        let start = 3.0 * fit.std[j] / p.slope(fit.values[j]);
+        let sigma =
+            profile::sigma_on_profile(obj, params, &fit.values, j, fit.chi2_after, s2, start);
+        fit.std[j] = fit.std[j].max(sigma);
     }
 }
 

@@ -439,6 +439,22 @@ pub fn run_table(
     simulate(compiled, sim, &mut inputs, &spec, progress)
 }
 
+/// A 0.25 m encoder reading the inport `u` (tests of the comparison before rounding).
+#[cfg(test)]
+pub(crate) fn encoder() -> Model {
+    Model::from_text(
+        r#"Model(
+            parameters: {"q": (value: 0.25, unit: "m", doc: "count")},
+            inports: [(name: "u", quantity: position)],
+            outports: [(name: "y", from: "enc.y")],
+            blocks: {"enc": (kind: "sensor", params: {"quantity": "position", "quantum": "q"})},
+            wires: [(from: "u", to: ["enc.x"])],
+        )"#,
+        "encoder.ron",
+    )
+    .unwrap()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -509,17 +525,7 @@ mod tests {
     /// reading before rounding.
     #[test]
     fn data_are_compared_with_a_rounding_sensors_reading_before_rounding() {
-        let model = Model::from_text(
-            r#"Model(
-                parameters: {"q": (value: 0.25, unit: "m", doc: "count")},
-                inports: [(name: "u", quantity: position)],
-                outports: [(name: "y", from: "enc.y")],
-                blocks: {"enc": (kind: "sensor", params: {"quantity": "position", "quantum": "q"})},
-                wires: [(from: "u", to: ["enc.x"])],
-            )"#,
-            "encoder.ron",
-        )
-        .unwrap();
+        let model = encoder();
         let reg = servoscope_blocks::registry();
         let sim = model.diagram.simulation.clone();
         let u = vec![0.0, 0.1, 0.3, 0.6];

@@ -54,7 +54,7 @@ impl FitParam {
         z.clamp(0.0, 1.0)
     }
     /// d value / d z at v (for uncertainties).
-    fn slope(&self, v: f64) -> f64 {
+    pub fn slope(&self, v: f64) -> f64 {
         if self.log {
             v * (self.hi / self.lo).ln()
         } else {
@@ -338,6 +338,14 @@ impl<'a> Objective<'a> {
             .pop()
             .flatten()
             .map(|r| chi2(&r))
+    }
+
+    /// Chi-square at each of `sets`, simulated in parallel (None where one fails).
+    pub fn chi2_many(&self, params: &[FitParam], sets: &[Vec<f64>]) -> Vec<Option<f64>> {
+        self.residuals_many(params, sets)
+            .into_iter()
+            .map(|r| r.map(|r| chi2(&r)))
+            .collect()
     }
 
     /// Comparison at a parameter set, with the fit's noise levels.

@@ -2,7 +2,7 @@
 
 use super::outcome::step_metrics;
 use super::plan::Plan;
-use crate::experiment::{run_compiled, Experiment};
+use crate::experiment::{run_experiment, Experiment};
 use crate::io::csv::write_table;
 use crate::metrics::compare_trace;
 use crate::shard::Shard;
@@ -51,8 +51,7 @@ impl Study<'_> {
         let outports = self.model.diagram.outport_names();
         let header = header(self.plan, &outports, !self.experiments.is_empty());
         if let Some(first) = self.plan.runs.first() {
-            self.model
-                .parameters(&scope(self.plan, first, &Scope::new()))?;
+            self.model.parameters(&scope(self.plan, first))?;
         }
         let rows: Vec<Vec<Vec<String>>> = shard
             .runs(self.plan.runs.len())
@@ -109,15 +108,15 @@ impl Study<'_> {
         Ok(rows)
     }
 
-    /// One run on one experiment (or on the inports' defaults).
+    /// One run on one experiment (or on the inports' defaults). On an experiment the run
+    /// is the comparison fit and diagnose make: a rounding sensor's outport reads its
+    /// value before rounding ([`run_experiment`]).
     fn simulate(&self, values: &[f64], exp: Option<&Experiment>) -> Result<Trace> {
-        let own = exp.map(|e| e.overrides.clone()).unwrap_or_default();
-        let mut c = self
-            .model
-            .compile(self.registry, &scope(self.plan, values, &own))?;
+        let set = scope(self.plan, values);
         match exp {
-            Some(e) => run_compiled(&mut c, &e.table, self.sim, &[], &mut |_| true),
+            Some(e) => run_experiment(self.model, self.registry, &set, e, self.sim),
             None => {
+                let mut c = self.model.compile(self.registry, &set)?;
                 let spec = RunSpec {
                     t_start: 0.0,
                     t_end: self.plan.inputs.t_end.unwrap_or(self.sim.t_end),
@@ -143,8 +142,8 @@ fn header(plan: &Plan, outports: &[String], with_data: bool) -> Vec<String> {
     h
 }
 
-/// The shared values, the run's, then the experiment's own.
-fn scope(plan: &Plan, values: &[f64], experiment: &Scope) -> Scope {
+/// The shared values, then the run's (an experiment's own go over them).
+fn scope(plan: &Plan, values: &[f64]) -> Scope {
     let mut s: Scope = plan
         .inputs
         .set
@@ -152,7 +151,6 @@ fn scope(plan: &Plan, values: &[f64], experiment: &Scope) -> Scope {
         .map(|(k, v)| (k.clone(), *v))
         .collect();
     s.extend(plan.parameters.iter().cloned().zip(values.iter().copied()));
-    s.extend(experiment.iter().map(|(k, v)| (k.clone(), *v)));
     s
 }
 
@@ -296,4 +294,41 @@ pub fn merge(plan: &Plan, parts: &[(String, Table)]) -> Result<Table> {
         header: first.header.clone(),
         rows: rows.into_iter().map(|(_, r)| r.clone()).collect(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::Table as Csv;
+    use crate::shard::Shard;
+
+    /// A run on data is the comparison fit makes: the encoder's outport holds its
+    /// reading before rounding (0.6), not the count (0.5).
+    #[test]
+    fn a_run_on_data_reads_a_rounding_sensor_before_rounding() {
+        let model = crate::experiment::encoder();
+        let registry = servoscope_blocks::registry();
+        let sim = model.diagram.simulation.clone();
+        let u = vec![0.0, 0.1, 0.3, 0.6];
+        let table = Csv::from_si("u.csv", vec![0.0, 0.1, 0.2, 0.3], [("u".into(), u)].into());
+        let none = Scope::new();
+        let record =
+            crate::synth::synthesize(&model, &registry, &none, &table, &[("y", 0.0)], 1, &sim)
+                .unwrap();
+        let plan = Plan {
+            inputs: Default::default(),
+            parameters: vec!["q".into()],
+            runs: vec![vec![0.25]],
+        };
+        let study = Study {
+            plan: &plan,
+            model: &model,
+            registry: &registry,
+            experiments: std::slice::from_ref(&record),
+            sim: &sim,
+        };
+        let out = study.run(Shard::new(0, 1).unwrap(), None, &|| {}).unwrap();
+        let final_y = out.header.iter().position(|h| h == "y_final").unwrap();
+        assert_eq!(out.rows[0][final_y], "0.6");
+    }
 }
