@@ -567,16 +567,14 @@ impl<'a> Diagnoser<'a> {
         let params = crate::fit::uncertain_params(&m, None).ok()?;
         let own: Vec<f64> = params.iter().map(|p| c.values[&p.name]).collect();
         let names = e.param_names(&c.block);
+        let own_chi2 = obj.chi2_at(&params, &own).unwrap_or(f64::INFINITY);
         let from_nominal = self.nominal_starts(e, &c.block, &c.params);
-        let nominal = best_start(&obj, &params, &own, &from_nominal).unwrap_or(own.clone());
-        let nominal = best_on_own_profile(&obj, &params, &names, nominal);
+        let nominal =
+            best_start(&obj, &params, &own, &from_nominal).unwrap_or((own.clone(), own_chi2));
+        let (nominal, nominal_chi2) = nominal_on_profile(&obj, &params, &names, nominal);
         // The start that fits better gets the global fit, the other a local one.
         let mut starts = [own, nominal];
-        let scores: Vec<f64> = starts
-            .iter()
-            .map(|s| obj.chi2_at(&params, s).unwrap_or(f64::INFINITY))
-            .collect();
-        if scores[1] < scores[0] {
+        if nominal_chi2 < own_chi2 {
             starts.swap(0, 1);
         }
         let local = FitOptions {
@@ -616,10 +614,10 @@ impl<'a> Diagnoser<'a> {
         fit: FitResult,
         opts: &FitOptions,
     ) -> FitResult {
-        let [name] = names else { return fit };
-        let Some(j) = params.iter().position(|p| &p.name == name) else {
+        let Some(j) = single_parameter(params, names) else {
             return fit;
         };
+        let name = &params[j].name;
         let Some((start, chi2)) = profile::best_on_profile(obj, params, &fit.values, j) else {
             return fit;
         };
@@ -762,23 +760,27 @@ impl<'a> Diagnoser<'a> {
     }
 }
 
-/// A one-parameter effect's start `values`, moved to the best point of its parameter's
-/// profile over the whole range where that point fits better: a screen of a few points
-/// over a rugged chi-square lands in a basin beside the right one.
-fn best_on_own_profile(
+/// The index in `params` of an effect's only parameter; None for effects of several.
+fn single_parameter(params: &[FitParam], names: &[String]) -> Option<usize> {
+    let [name] = names else { return None };
+    params.iter().position(|p| &p.name == name)
+}
+
+/// A one-parameter effect's nominal start, scored, moved to the best point of its
+/// parameter's profile over the whole range where that point fits better: a screen of
+/// a few points over a rugged chi-square lands in a basin beside the right one.
+fn nominal_on_profile(
     obj: &Objective,
     params: &[FitParam],
     names: &[String],
-    values: Vec<f64>,
-) -> Vec<f64> {
-    let [name] = names else { return values };
-    let Some(j) = params.iter().position(|p| &p.name == name) else {
-        return values;
+    (values, chi2): (Vec<f64>, f64),
+) -> (Vec<f64>, f64) {
+    let Some(j) = single_parameter(params, names) else {
+        return (values, chi2);
     };
-    let own = obj.chi2_at(params, &values).unwrap_or(f64::INFINITY);
     match profile::best_on_profile(obj, params, &values, j) {
-        Some((better, chi2)) if chi2 < own => better,
-        _ => values,
+        Some(better) if better.1 < chi2 => better,
+        _ => (values, chi2),
     }
 }
 

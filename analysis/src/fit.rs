@@ -400,25 +400,15 @@ pub fn model_start(
     let params = uncertain_params(obj.model, only)?;
     let scope = obj.model.parameters(&obj.base)?;
     let own: Vec<f64> = params.iter().map(|p| scope[&p.name]).collect();
-    Ok(match best_start_scored(obj, &params, &own, starts) {
+    Ok(match best_start(obj, &params, &own, starts) {
         Some((start, chi2)) => (params, start, Some(chi2)),
         None => (params, own, None),
     })
 }
 
-/// The best of `starts` (each overriding some of `own`), by chi-square; None when none
-/// simulates.
+/// The best of `starts` (each overriding some of `own`), with its chi-square; None when
+/// none simulates.
 pub fn best_start(
-    obj: &Objective,
-    params: &[FitParam],
-    own: &[f64],
-    starts: &[Scope],
-) -> Option<Vec<f64>> {
-    best_start_scored(obj, params, own, starts).map(|(start, _)| start)
-}
-
-/// [`best_start`] with its chi-square.
-pub fn best_start_scored(
     obj: &Objective,
     params: &[FitParam],
     own: &[f64],

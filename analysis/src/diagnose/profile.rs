@@ -7,7 +7,7 @@
 //! and the profile's trend around the estimate gives an uncertainty that the curvature
 //! of one basin cannot ([`sigma_on_profile`]).
 
-use crate::fit::{best_start_scored, FitParam, Objective};
+use crate::fit::{best_start, FitParam, Objective};
 use nalgebra::{Matrix3, Vector3};
 use servoscope_engine::expr::Scope;
 
@@ -39,7 +39,7 @@ pub fn best_on_profile(
             .iter()
             .map(|&z| [(p.name.clone(), p.value(z))].into_iter().collect())
             .collect();
-        if let Some((v, chi2)) = best_start_scored(obj, params, values, &starts) {
+        if let Some((v, chi2)) = best_start(obj, params, values, &starts) {
             if best.as_ref().is_none_or(|b| chi2 < b.2) {
                 best = Some((p.coordinate(v[j]), v, chi2));
             }
